@@ -1,0 +1,198 @@
+//! Matching parameters, with the paper's values as the preset `zhang2011`.
+//!
+//! A configuration can be written as TOML (the binary reads it; this crate only derives
+//! `serde`). Every field has the paper's value as its default, so a file may set only what
+//! it changes:
+//!
+//! ```toml
+//! side_m = 0.12
+//! gripper_weight_inside = 0.9
+//! gripper_weight_outside = 0.1
+//! limit_applies_to = "level_distance"   # or "running_distance"
+//! rank_by = "running_distance"          # or "level_distance"
+//!
+//! [[levels]]      # finest first (any order is accepted and sorted)
+//! cells = 40
+//! weight = 0.681
+//! keep = 100
+//! limit = 1000.0
+//! gripper_weighted = true
+//! # ... one table per level
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::CoreError;
+use crate::spec::GridSpec;
+
+/// The parameters of one resolution level.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LevelParams {
+    /// Cells a side.
+    pub cells: usize,
+    /// Weight `w_j` of this level's cell distance in the total distance `d = Σ w_j b_j`.
+    pub weight: f64,
+    /// How many candidates survive pruning at this level; at the finest level this is the
+    /// size of the final neighbour pool (100 in the paper).
+    pub keep: usize,
+    /// Candidates whose distance exceeds this at this level are dropped (see
+    /// [`LimitTarget`] for which distance).
+    pub limit: f64,
+    /// Whether cells in the gripper volume weigh `gripper_weight_inside` and the others
+    /// `gripper_weight_outside` (the paper: the two finest levels); otherwise every cell
+    /// weighs 1.
+    pub gripper_weighted: bool,
+}
+
+/// Which distance a level's `limit` bounds. The paper does not say; see `docs/matching.md`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum LimitTarget {
+    /// The level's own cell distance `b_j` (the default: the paper's limits 9 and 27 could
+    /// never bind on the running distance at the coarse levels, whose weights are 0.010 and
+    /// 0.043).
+    #[default]
+    LevelDistance,
+    /// The running total `Σ w_i b_i` over the levels matched so far.
+    RunningDistance,
+}
+
+/// Which distance orders the candidates when a level keeps its best `keep`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum RankBy {
+    /// The running total `Σ w_i b_i` over the levels matched so far (the default: at the
+    /// finest level it is the full distance `d` that the neighbour weights use).
+    #[default]
+    RunningDistance,
+    /// The level's own cell distance `b_j`.
+    LevelDistance,
+}
+
+/// Everything the matcher needs besides the database and the gripper.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MatchConfig {
+    /// Side of the grid cube, metres.
+    pub side_m: f32,
+    /// The levels, finest first.
+    pub levels: Vec<LevelParams>,
+    /// Weight of a mismatching cell inside the gripper volume (gripper-weighted levels).
+    pub gripper_weight_inside: f64,
+    /// Weight of a mismatching cell outside the gripper volume (gripper-weighted levels).
+    pub gripper_weight_outside: f64,
+    /// Which distance the per-level limits bound.
+    pub limit_applies_to: LimitTarget,
+    /// Which distance ranks the candidates at each level.
+    pub rank_by: RankBy,
+    /// Score given when the query is all unknown or nothing is within the limits.
+    pub fallback_score: f64,
+}
+
+impl Default for MatchConfig {
+    fn default() -> Self {
+        Self::zhang2011()
+    }
+}
+
+impl MatchConfig {
+    /// The paper's parameters: a 12 cm cube at 40/25/10/5 cells, level weights
+    /// 0.681/0.266/0.043/0.010, keep 100/1000/2000/4000, limits 1000/250/27/9 (finest
+    /// first), gripper weights 0.9/0.1 at the two finest levels.
+    pub fn zhang2011() -> Self {
+        let lv = |cells, weight, keep, limit, gripper_weighted| LevelParams {
+            cells,
+            weight,
+            keep,
+            limit,
+            gripper_weighted,
+        };
+        Self {
+            side_m: 0.12,
+            levels: vec![
+                lv(40, 0.681, 100, 1000.0, true),
+                lv(25, 0.266, 1000, 250.0, true),
+                lv(10, 0.043, 2000, 27.0, false),
+                lv(5, 0.010, 4000, 9.0, false),
+            ],
+            gripper_weight_inside: 0.9,
+            gripper_weight_outside: 0.1,
+            limit_applies_to: LimitTarget::LevelDistance,
+            rank_by: RankBy::RunningDistance,
+            fallback_score: 0.5,
+        }
+    }
+
+    /// The paper's parameters on a 20 cm cube, the reading under which its "5 mm to 40 mm"
+    /// cells are right (0.2 m / 40 = 5 mm, 0.2 m / 5 = 40 mm).
+    pub fn zhang2011_20cm() -> Self {
+        Self {
+            side_m: 0.2,
+            ..Self::zhang2011()
+        }
+    }
+
+    /// The preset named `name` (`zhang2011`, `zhang2011-20cm`).
+    pub fn preset(name: &str) -> Option<Self> {
+        match name {
+            "zhang2011" => Some(Self::zhang2011()),
+            "zhang2011-20cm" => Some(Self::zhang2011_20cm()),
+            _ => None,
+        }
+    }
+
+    /// Names of the presets.
+    pub fn preset_names() -> &'static [&'static str] {
+        &["zhang2011", "zhang2011-20cm"]
+    }
+
+    /// Checks every value and sorts the levels finest first.
+    pub fn validated(mut self) -> Result<Self, CoreError> {
+        let bad = |m: String| Err(CoreError::InvalidParams(m));
+        self.levels.sort_by_key(|l| std::cmp::Reverse(l.cells));
+        for l in &self.levels {
+            if !(l.weight.is_finite() && l.weight >= 0.0) {
+                return bad(format!(
+                    "level {}: weight must be >= 0, got {}",
+                    l.cells, l.weight
+                ));
+            }
+            if l.keep == 0 {
+                return bad(format!("level {}: keep must be at least 1", l.cells));
+            }
+            if l.limit.is_nan() || l.limit < 0.0 {
+                return bad(format!(
+                    "level {}: limit must be >= 0, got {}",
+                    l.cells, l.limit
+                ));
+            }
+        }
+        for (what, v) in [
+            ("gripper_weight_inside", self.gripper_weight_inside),
+            ("gripper_weight_outside", self.gripper_weight_outside),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(format!("{what} must be >= 0, got {v}"));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.fallback_score) {
+            return bad(format!(
+                "fallback_score must be in [0, 1], got {}",
+                self.fallback_score
+            ));
+        }
+        self.spec()?;
+        Ok(self)
+    }
+
+    /// The grid spec these parameters describe.
+    pub fn spec(&self) -> Result<GridSpec, CoreError> {
+        GridSpec::new(self.side_m, self.levels.iter().map(|l| l.cells).collect())
+    }
+
+    /// Size of the final neighbour pool (the finest level's `keep`).
+    pub fn neighbours(&self) -> usize {
+        self.levels.first().map_or(0, |l| l.keep)
+    }
+}

@@ -1,0 +1,214 @@
+//! The cell distance `b` between two grids, as bit-parallel kernels.
+//!
+//! A cell mismatches when one grid has it occupied and the other empty; an unknown cell in
+//! either grid matches anything. With both grids stored as `[occupied | empty]` bitsets
+//! (see [`crate::TriGrid`]), the mismatches of 64 cells are one word:
+//! `(q_occ & e_emp) | (q_emp & e_occ)`, and `b` is a population count, split by the gripper
+//! mask into cells inside and outside the gripper volume.
+//!
+//! The kernels are compiled twice on x86-64: once for the baseline target and once with
+//! AVX2 + POPCNT, chosen at run time ([`Kernel::detect`]), so the binary runs on any x86-64
+//! CPU and uses the wide path where the CPU has it.
+
+/// Mismatching cells of one level, split by the gripper mask.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub struct MismatchCounts {
+    /// Mismatches in cells inside the gripper volume.
+    pub inside: u32,
+    /// Mismatches in cells outside the gripper volume (all of them when no mask is used).
+    pub outside: u32,
+}
+
+impl MismatchCounts {
+    /// All mismatches.
+    pub fn total(&self) -> u32 {
+        self.inside + self.outside
+    }
+}
+
+/// How the mismatches of one level turn into its cell distance `b_j`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LevelCost {
+    /// Weight of a mismatch inside the gripper volume.
+    pub inside: f64,
+    /// Weight of a mismatch outside it.
+    pub outside: f64,
+}
+
+impl LevelCost {
+    /// Every cell weighs 1.
+    pub const UNIFORM: LevelCost = LevelCost {
+        inside: 1.0,
+        outside: 1.0,
+    };
+
+    /// The cell distance `b = inside_weight * inside + outside_weight * outside`.
+    #[inline]
+    pub fn distance(&self, c: MismatchCounts) -> f64 {
+        self.inside * c.inside as f64 + self.outside * c.outside as f64
+    }
+}
+
+/// Words per chunk between two checks of the early-exit bound (4096 cells).
+const CHUNK: usize = 64;
+
+/// A distance kernel, chosen for the running CPU.
+///
+/// The value can only be made by [`Kernel::detect`] or [`Kernel::portable`], so the wide
+/// variant exists only on a CPU that has its instructions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Kernel(Isa);
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Isa {
+    Portable,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+}
+
+impl Default for Kernel {
+    fn default() -> Self {
+        Self::detect()
+    }
+}
+
+impl Kernel {
+    /// The fastest kernel this CPU runs.
+    pub fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("popcnt") {
+                return Kernel(Isa::Avx2);
+            }
+        }
+        Kernel(Isa::Portable)
+    }
+
+    /// The kernel compiled for the baseline target only.
+    pub fn portable() -> Self {
+        Kernel(Isa::Portable)
+    }
+
+    /// A short name: `portable` or `avx2`.
+    pub fn name(&self) -> &'static str {
+        match self.0 {
+            Isa::Portable => "portable",
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => "avx2",
+        }
+    }
+
+    /// Mismatch counts between query words `q` and entry words `e` (both `[occ | emp]` of
+    /// the same length), split by `mask` when given (one bit per cell, half their length).
+    ///
+    /// # Panics
+    /// When the lengths disagree; callers check shapes once, up front.
+    pub fn counts(&self, q: &[u64], e: &[u64], mask: Option<&[u64]>) -> MismatchCounts {
+        self.counts_bounded(q, e, mask, LevelCost::UNIFORM, f64::INFINITY)
+            .unwrap_or_default()
+    }
+
+    /// Like [`counts`](Self::counts), but gives up and returns `None` as soon as the
+    /// partial distance `cost.distance(partial)` exceeds `bound`; mismatches only grow, so
+    /// the full distance would exceed it too.
+    pub fn counts_bounded(
+        &self,
+        q: &[u64],
+        e: &[u64],
+        mask: Option<&[u64]>,
+        cost: LevelCost,
+        bound: f64,
+    ) -> Option<MismatchCounts> {
+        assert_eq!(q.len(), e.len(), "query and entry word counts differ");
+        assert!(q.len().is_multiple_of(2), "word slices hold two bitsets");
+        if let Some(m) = mask {
+            assert_eq!(m.len() * 2, q.len(), "mask has the wrong word count");
+        }
+        match self.0 {
+            Isa::Portable => counts_impl(q, e, mask, cost, bound),
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Isa::Avx2` is only constructed by `detect` after checking that the
+            // CPU supports AVX2 and POPCNT.
+            Isa::Avx2 => unsafe { counts_avx2(q, e, mask, cost, bound) },
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,popcnt")]
+fn counts_avx2(
+    q: &[u64],
+    e: &[u64],
+    mask: Option<&[u64]>,
+    cost: LevelCost,
+    bound: f64,
+) -> Option<MismatchCounts> {
+    counts_impl(q, e, mask, cost, bound)
+}
+
+#[inline(always)]
+fn counts_impl(
+    q: &[u64],
+    e: &[u64],
+    mask: Option<&[u64]>,
+    cost: LevelCost,
+    bound: f64,
+) -> Option<MismatchCounts> {
+    let w = q.len() / 2;
+    let (qo, qe) = q.split_at(w);
+    let (eo, ee) = e.split_at(w);
+    let mut total = 0u32;
+    let mut inside = 0u32;
+    let mut start = 0;
+    while start < w {
+        let end = (start + CHUNK).min(w);
+        let (qo, qe, eo, ee) = (
+            &qo[start..end],
+            &qe[start..end],
+            &eo[start..end],
+            &ee[start..end],
+        );
+        match mask {
+            Some(m) => {
+                let m = &m[start..end];
+                let (t, i) = chunk_masked(qo, qe, eo, ee, m);
+                total += t;
+                inside += i;
+            }
+            None => total += chunk_plain(qo, qe, eo, ee),
+        }
+        start = end;
+        let partial = MismatchCounts {
+            inside,
+            outside: total - inside,
+        };
+        if start < w && cost.distance(partial) > bound {
+            return None;
+        }
+    }
+    let c = MismatchCounts {
+        inside,
+        outside: total - inside,
+    };
+    (cost.distance(c) <= bound).then_some(c)
+}
+
+#[inline(always)]
+fn chunk_plain(qo: &[u64], qe: &[u64], eo: &[u64], ee: &[u64]) -> u32 {
+    let mut t = 0u32;
+    for (((a, b), c), d) in qo.iter().zip(qe).zip(eo).zip(ee) {
+        t += ((a & d) | (b & c)).count_ones();
+    }
+    t
+}
+
+#[inline(always)]
+fn chunk_masked(qo: &[u64], qe: &[u64], eo: &[u64], ee: &[u64], m: &[u64]) -> (u32, u32) {
+    let (mut t, mut i) = (0u32, 0u32);
+    for ((((a, b), c), d), k) in qo.iter().zip(qe).zip(eo).zip(ee).zip(m) {
+        let x = (a & d) | (b & c);
+        t += x.count_ones();
+        i += (x & k).count_ones();
+    }
+    (t, i)
+}

@@ -1,0 +1,451 @@
+//! Matching a query pyramid against a database: hierarchical pruning (the paper's method)
+//! and an exhaustive k-nearest-neighbour scan (for validation).
+//!
+//! **Pruned.** Levels are matched coarse to fine. At each level every surviving candidate's
+//! cell distance `b_j` is computed; candidates over the level's limit are dropped, the
+//! running distance `Σ w_i b_i` is updated, and the best `keep` (by [`RankBy`]) go on. At the
+//! finest level the running distance is the full `d` and the survivors are the neighbour
+//! pool. Candidates are visited best-first, and a candidate's count stops early once its
+//! partial distance can no longer place it within the limit or among the `keep` best so far:
+//! this changes no result (mismatch counts only grow) but skips most of the finest level.
+//!
+//! **Exhaustive.** `d` over every level for every entry, no limits, the `k` smallest.
+//!
+//! Ties are broken by entry index, so results are a pure function of the inputs: the same
+//! for any thread count and for any kernel.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::config::{LimitTarget, MatchConfig, RankBy};
+use crate::database::DatabaseView;
+use crate::distance::{Kernel, LevelCost};
+use crate::error::CoreError;
+use crate::gripper::{Gripper, GripperMask};
+use crate::pyramid::Pyramid;
+use crate::score::{graspable_score, neighbour_weights};
+
+/// How a query is matched.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum MatchMode {
+    /// The paper's coarse-to-fine pruning with per-level limits.
+    #[default]
+    Pruned,
+    /// Exact `d` against every entry, no limits, the true `k` nearest (`k` = the finest
+    /// level's `keep`).
+    Exhaustive,
+}
+
+/// What the score of a query rests on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Scored from its neighbour pool.
+    Matched,
+    /// The query has no known cell: scored `fallback_score` (0.5) without matching.
+    AllUnknown,
+    /// No database grid was within the limits: scored `fallback_score` (0.5).
+    NoMatch,
+}
+
+/// One database grid in a query's neighbour pool.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Neighbour {
+    /// Index of the entry in the database.
+    pub entry: u32,
+    /// Total distance `d` to the query.
+    pub distance: f64,
+    /// Weight in the score (eq. 3).
+    pub weight: f64,
+    /// The entry's label (success probability, 1 = good).
+    pub label: f32,
+}
+
+/// The evaluation of one query grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// The graspable feature score in [0, 1].
+    pub score: f64,
+    /// What the score rests on.
+    pub status: Status,
+    /// Fraction of the query's finest-level cells that are known.
+    pub known_fraction: f64,
+    /// The neighbour pool, nearest first.
+    pub neighbours: Vec<Neighbour>,
+}
+
+/// A candidate during pruning: entry index and running distance.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    entry: u32,
+    running: f64,
+}
+
+/// A heap item ordered by `(key, entry)`, largest on top.
+#[derive(Debug, Clone, Copy)]
+struct Ranked {
+    key: f64,
+    cand: Candidate,
+}
+
+impl PartialEq for Ranked {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+impl Eq for Ranked {}
+impl PartialOrd for Ranked {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Ranked {
+    fn cmp(&self, other: &Self) -> Ordering {
+        self.key
+            .total_cmp(&other.key)
+            .then(self.cand.entry.cmp(&other.cand.entry))
+    }
+}
+
+/// Keeps the `cap` smallest `(key, entry)` seen.
+struct TopK {
+    cap: usize,
+    heap: BinaryHeap<Ranked>,
+}
+
+impl TopK {
+    fn new(cap: usize) -> Self {
+        Self {
+            cap,
+            heap: BinaryHeap::with_capacity(cap + 1),
+        }
+    }
+
+    /// The key a newcomer must not exceed to get in, once full.
+    fn threshold(&self) -> f64 {
+        if self.heap.len() < self.cap {
+            f64::INFINITY
+        } else {
+            self.heap.peek().map_or(f64::INFINITY, |r| r.key)
+        }
+    }
+
+    fn offer(&mut self, item: Ranked) {
+        if self.heap.len() < self.cap {
+            self.heap.push(item);
+        } else if let Some(top) = self.heap.peek()
+            && item < *top
+        {
+            self.heap.pop();
+            self.heap.push(item);
+        }
+    }
+
+    fn into_sorted(self) -> Vec<Ranked> {
+        self.heap.into_sorted_vec()
+    }
+}
+
+/// Slack added to early-exit bounds so that rounding in the bound can never drop a
+/// candidate that the exact comparison would keep. Distances are sums of at most 2²⁴ small
+/// terms, far above this relative precision.
+fn loosen(bound: f64) -> f64 {
+    if bound.is_finite() {
+        bound + bound.abs() * 1e-9 + 1e-9
+    } else {
+        bound
+    }
+}
+
+/// Matches query pyramids against a database.
+#[derive(Debug, Clone)]
+pub struct Matcher<'a> {
+    db: DatabaseView<'a>,
+    config: MatchConfig,
+    mask: GripperMask,
+    costs: Vec<LevelCost>,
+    kernel: Kernel,
+}
+
+impl<'a> Matcher<'a> {
+    /// A matcher of `db` with parameters `config` (validated here) and the gripper whose
+    /// volume weighs more in the distance.
+    ///
+    /// Fails when the parameters are invalid or describe another grid than the database's.
+    pub fn new(
+        db: DatabaseView<'a>,
+        config: MatchConfig,
+        gripper: &Gripper,
+    ) -> Result<Self, CoreError> {
+        let config = config.validated()?;
+        gripper.validate()?;
+        let spec = config.spec()?;
+        if &spec != db.spec() {
+            return Err(CoreError::ShapeMismatch(format!(
+                "matching parameters describe a {} m grid at {:?} cells, the database holds {} m at {:?}",
+                spec.side_m(),
+                spec.levels(),
+                db.spec().side_m(),
+                db.spec().levels()
+            )));
+        }
+        let mask = GripperMask::new(&spec, gripper);
+        let costs = config
+            .levels
+            .iter()
+            .map(|l| {
+                if l.gripper_weighted {
+                    LevelCost {
+                        inside: config.gripper_weight_inside,
+                        outside: config.gripper_weight_outside,
+                    }
+                } else {
+                    LevelCost::UNIFORM
+                }
+            })
+            .collect();
+        Ok(Self {
+            db,
+            config,
+            mask,
+            costs,
+            kernel: Kernel::detect(),
+        })
+    }
+
+    /// Uses `kernel` instead of the detected one (for benchmarks and tests).
+    pub fn with_kernel(mut self, kernel: Kernel) -> Self {
+        self.kernel = kernel;
+        self
+    }
+
+    /// The kernel in use.
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
+    }
+
+    /// The validated parameters.
+    pub fn config(&self) -> &MatchConfig {
+        &self.config
+    }
+
+    /// The database.
+    pub fn database(&self) -> &DatabaseView<'a> {
+        &self.db
+    }
+
+    /// The gripper mask in use.
+    pub fn mask(&self) -> &GripperMask {
+        &self.mask
+    }
+
+    fn check_query(&self, q: &Pyramid) -> Result<(), CoreError> {
+        let spec = self.db.spec();
+        if q.levels().len() != spec.level_count()
+            || q.levels()
+                .iter()
+                .zip(spec.levels())
+                .any(|(g, &n)| g.n() != n)
+        {
+            return Err(CoreError::ShapeMismatch(format!(
+                "query pyramid levels {:?} do not match the database's {:?}",
+                q.levels().iter().map(|g| g.n()).collect::<Vec<_>>(),
+                spec.levels()
+            )));
+        }
+        Ok(())
+    }
+
+    fn mask_for(&self, level: usize) -> Option<&[u64]> {
+        self.config.levels[level]
+            .gripper_weighted
+            .then(|| self.mask.level(level))
+    }
+
+    /// Scores one query with the paper's pruning.
+    pub fn evaluate(&self, q: &Pyramid) -> Result<Evaluation, CoreError> {
+        self.evaluate_with(q, MatchMode::Pruned)
+    }
+
+    /// Scores one query in `mode`.
+    pub fn evaluate_with(&self, q: &Pyramid, mode: MatchMode) -> Result<Evaluation, CoreError> {
+        self.check_query(q)?;
+        let known_fraction = q.finest().known_fraction();
+        let fallback = |status| Evaluation {
+            score: self.config.fallback_score,
+            status,
+            known_fraction,
+            neighbours: Vec::new(),
+        };
+        if q.finest().is_all_unknown() {
+            return Ok(fallback(Status::AllUnknown));
+        }
+        let pool = match mode {
+            MatchMode::Pruned => self.pruned_pool(q),
+            MatchMode::Exhaustive => self.exhaustive_pool(q, self.config.neighbours()),
+        };
+        if pool.is_empty() {
+            return Ok(fallback(Status::NoMatch));
+        }
+        let distances: Vec<f64> = pool.iter().map(|&(_, d)| d).collect();
+        let weights = neighbour_weights(&distances);
+        let neighbours: Vec<Neighbour> = pool
+            .iter()
+            .zip(&weights)
+            .map(|(&(entry, distance), &weight)| Neighbour {
+                entry,
+                distance,
+                weight,
+                label: self.db.label(entry as usize),
+            })
+            .collect();
+        let score = graspable_score(neighbours.iter().map(|n| (n.weight, n.label as f64)))
+            .unwrap_or(self.config.fallback_score);
+        Ok(Evaluation {
+            score,
+            status: Status::Matched,
+            known_fraction,
+            neighbours,
+        })
+    }
+
+    /// Scores many queries in parallel (rayon); each query is matched on one thread, so the
+    /// results do not depend on the number of threads.
+    pub fn evaluate_many(
+        &self,
+        queries: &[Pyramid],
+        mode: MatchMode,
+    ) -> Result<Vec<Evaluation>, CoreError> {
+        queries
+            .par_iter()
+            .map(|q| self.evaluate_with(q, mode))
+            .collect()
+    }
+
+    /// The pruned neighbour pool of `q`: `(entry, d)` nearest first. `q` must have the
+    /// database's shape.
+    pub fn pruned_pool(&self, q: &Pyramid) -> Vec<(u32, f64)> {
+        let levels = self.config.levels.len();
+        let mut cands: Vec<Candidate> = (0..self.db.len() as u32)
+            .map(|entry| Candidate {
+                entry,
+                running: 0.0,
+            })
+            .collect();
+        for level in (0..levels).rev() {
+            cands = self.prune_level(q, level, &cands);
+            if cands.is_empty() {
+                break;
+            }
+        }
+        cands.iter().map(|c| (c.entry, c.running)).collect()
+    }
+
+    fn prune_level(&self, q: &Pyramid, level: usize, cands: &[Candidate]) -> Vec<Candidate> {
+        let params = &self.config.levels[level];
+        let cost = self.costs[level];
+        let w = params.weight;
+        let qw = q.level(level).words();
+        let mask = self.mask_for(level);
+        let mut top = TopK::new(params.keep);
+        for &c in cands {
+            // The largest level distance b that can still keep this candidate.
+            let by_limit = match self.config.limit_applies_to {
+                LimitTarget::LevelDistance => params.limit,
+                LimitTarget::RunningDistance => bound_on_b(params.limit, c.running, w),
+            };
+            let threshold = top.threshold();
+            let by_rank = match self.config.rank_by {
+                RankBy::LevelDistance => threshold,
+                RankBy::RunningDistance => bound_on_b(threshold, c.running, w),
+            };
+            let bound = loosen(by_limit.min(by_rank));
+            let ew = self.db.entry_words(level, c.entry as usize);
+            let Some(counts) = self.kernel.counts_bounded(qw, ew, mask, cost, bound) else {
+                continue;
+            };
+            let b = cost.distance(counts);
+            let running = c.running + w * b;
+            let over = match self.config.limit_applies_to {
+                LimitTarget::LevelDistance => b > params.limit,
+                LimitTarget::RunningDistance => running > params.limit,
+            };
+            if over {
+                continue;
+            }
+            let key = match self.config.rank_by {
+                RankBy::LevelDistance => b,
+                RankBy::RunningDistance => running,
+            };
+            top.offer(Ranked {
+                key,
+                cand: Candidate {
+                    entry: c.entry,
+                    running,
+                },
+            });
+        }
+        top.into_sorted().into_iter().map(|r| r.cand).collect()
+    }
+
+    /// The exact `k` nearest entries by total distance `d`, no limits: `(entry, d)` nearest
+    /// first.
+    pub fn exhaustive_pool(&self, q: &Pyramid, k: usize) -> Vec<(u32, f64)> {
+        let mut top = TopK::new(k.max(1));
+        for entry in 0..self.db.len() {
+            let d = self.total_distance(q, entry);
+            top.offer(Ranked {
+                key: d,
+                cand: Candidate {
+                    entry: entry as u32,
+                    running: d,
+                },
+            });
+        }
+        if k == 0 {
+            return Vec::new();
+        }
+        top.into_sorted()
+            .into_iter()
+            .map(|r| (r.cand.entry, r.key))
+            .collect()
+    }
+
+    /// The total distance `d = Σ_j w_j b_j` between `q` and entry `entry`, summed coarse to
+    /// fine (the order pruning accumulates it in, so both give the same bits).
+    pub fn total_distance(&self, q: &Pyramid, entry: usize) -> f64 {
+        let mut d = 0.0;
+        for level in (0..self.config.levels.len()).rev() {
+            d += self.config.levels[level].weight * self.level_distance(q, entry, level);
+        }
+        d
+    }
+
+    /// The cell distance `b_j` between `q` and entry `entry` at level `level`.
+    pub fn level_distance(&self, q: &Pyramid, entry: usize, level: usize) -> f64 {
+        let counts = self.kernel.counts(
+            q.level(level).words(),
+            self.db.entry_words(level, entry),
+            self.mask_for(level),
+        );
+        self.costs[level].distance(counts)
+    }
+}
+
+/// The largest `b` with `running + w * b <= limit`.
+fn bound_on_b(limit: f64, running: f64, w: f64) -> f64 {
+    if !limit.is_finite() {
+        return limit;
+    }
+    if w > 0.0 {
+        (limit - running) / w
+    } else if running <= limit {
+        f64::INFINITY
+    } else {
+        -1.0
+    }
+}
