@@ -1,0 +1,71 @@
+//! Parameters: presets, TOML, validation.
+
+use graspmatch_core::{LimitTarget, MatchConfig, RankBy};
+
+#[test]
+fn toml_round_trip_and_partial_files() {
+    let c = MatchConfig::zhang2011();
+    let text = toml::to_string(&c).expect("serialise");
+    let back: MatchConfig = toml::from_str(&text).expect("parse");
+    assert_eq!(back, c);
+    // A file that sets one thing keeps the paper's values for the rest.
+    let partial: MatchConfig =
+        toml::from_str("limit_applies_to = \"running_distance\"\nrank_by = \"level_distance\"")
+            .expect("parse");
+    assert_eq!(partial.limit_applies_to, LimitTarget::RunningDistance);
+    assert_eq!(partial.rank_by, RankBy::LevelDistance);
+    assert_eq!(partial.levels, c.levels);
+    // Unknown keys are an error, not silently ignored.
+    assert!(toml::from_str::<MatchConfig>("limits = [1, 2]").is_err());
+}
+
+#[test]
+fn levels_in_any_order_are_sorted_finest_first() {
+    let mut c = MatchConfig::zhang2011();
+    c.levels.reverse();
+    let v = c.validated().expect("valid");
+    assert_eq!(
+        v.levels.iter().map(|l| l.cells).collect::<Vec<_>>(),
+        vec![40, 25, 10, 5]
+    );
+    assert_eq!(v.neighbours(), 100);
+}
+
+#[test]
+fn invalid_values_are_rejected() {
+    let mut c = MatchConfig::zhang2011();
+    c.levels[0].weight = -1.0;
+    assert!(c.validated().is_err());
+    let mut c = MatchConfig::zhang2011();
+    c.levels[1].keep = 0;
+    assert!(c.validated().is_err());
+    let mut c = MatchConfig::zhang2011();
+    c.levels[2].limit = f64::NAN;
+    assert!(c.validated().is_err());
+    let mut c = MatchConfig::zhang2011();
+    c.levels[3].cells = 40;
+    assert!(c.validated().is_err());
+    let mut c = MatchConfig::zhang2011();
+    c.fallback_score = 2.0;
+    assert!(c.validated().is_err());
+    let mut c = MatchConfig::zhang2011();
+    c.side_m = -0.1;
+    assert!(c.validated().is_err());
+}
+
+#[test]
+fn presets() {
+    for name in MatchConfig::preset_names() {
+        assert!(
+            MatchConfig::preset(name)
+                .expect("listed")
+                .validated()
+                .is_ok()
+        );
+    }
+    let c = MatchConfig::preset("zhang2011-20cm").expect("preset");
+    let spec = c.spec().expect("valid");
+    assert!((spec.cell_size_m(0) - 0.005).abs() < 1e-6);
+    assert!((spec.cell_size_m(3) - 0.040).abs() < 1e-6);
+    assert!(MatchConfig::preset("nope").is_none());
+}

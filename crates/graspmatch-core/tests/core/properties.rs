@@ -1,0 +1,176 @@
+//! Property tests: the fast kernels, pyramid and matcher against the plain references on
+//! random grids, including all-unknown, all-empty, all-occupied and single-cell grids.
+
+use super::reference;
+use graspmatch_core::pyramid::downsample;
+use graspmatch_core::{
+    Cell, GridDatabase, GridSpec, Gripper, GripperMask, Kernel, LevelCost, MatchConfig, MatchMode,
+    Matcher, Pyramid, TriGrid,
+};
+use proptest::prelude::*;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// How a random grid is drawn.
+#[derive(Debug, Clone, Copy)]
+enum Kind {
+    Noise { p_occ: f64, p_emp: f64 },
+    AllUnknown,
+    AllEmpty,
+    AllOccupied,
+    Single { state: Cell },
+}
+
+fn kind() -> impl Strategy<Value = Kind> {
+    prop_oneof![
+        4 => (0.0..1.0f64, 0.0..1.0f64).prop_map(|(a, b)| Kind::Noise { p_occ: a * 0.6, p_emp: (1.0 - a * 0.6) * b }),
+        1 => Just(Kind::AllUnknown),
+        1 => Just(Kind::AllEmpty),
+        1 => Just(Kind::AllOccupied),
+        1 => prop_oneof![Just(Cell::Occupied), Just(Cell::Empty)].prop_map(|state| Kind::Single { state }),
+    ]
+}
+
+fn grid(n: usize, kind: Kind, seed: u64) -> TriGrid {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    match kind {
+        Kind::AllUnknown => TriGrid::unknown(n),
+        Kind::AllEmpty => TriGrid::empty(n),
+        Kind::AllOccupied => TriGrid::from_fn(n, |_, _, _| Cell::Occupied),
+        Kind::Single { state } => {
+            let mut g = TriGrid::unknown(n);
+            g.set_linear(rng.random_range(0..n * n * n), state);
+            g
+        }
+        Kind::Noise { p_occ, p_emp } => TriGrid::from_fn(n, |_, _, _| {
+            let u: f64 = rng.random();
+            if u < p_occ {
+                Cell::Occupied
+            } else if u < p_occ + p_emp {
+                Cell::Empty
+            } else {
+                Cell::Unknown
+            }
+        }),
+    }
+}
+
+fn zhang() -> (GridSpec, GripperMask) {
+    let spec = GridSpec::zhang2011();
+    let mask = GripperMask::new(&spec, &Gripper::pr2());
+    (spec, mask)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    #[test]
+    fn kernels_equal_reference_at_every_level(level in 0usize..4, ka in kind(), kb in kind(), sa: u64, sb: u64) {
+        let (spec, mask) = zhang();
+        let n = spec.levels()[level];
+        let (a, b) = (grid(n, ka, sa), grid(n, kb, sb));
+        let (ri, ro) = reference::mismatches(&a, &b, Some((&mask, level)));
+        for k in [Kernel::detect(), Kernel::portable()] {
+            let c = k.counts(a.words(), b.words(), Some(mask.level(level)));
+            prop_assert_eq!((c.inside, c.outside), (ri, ro));
+            let c = k.counts(a.words(), b.words(), None);
+            prop_assert_eq!(c.total(), ri + ro);
+        }
+    }
+
+    #[test]
+    fn bounded_kernel_is_exact(level in 0usize..4, ka in kind(), kb in kind(), sa: u64, sb: u64, frac in 0.0..1.5f64) {
+        let (spec, mask) = zhang();
+        let n = spec.levels()[level];
+        let (a, b) = (grid(n, ka, sa), grid(n, kb, sb));
+        let cost = LevelCost { inside: 0.9, outside: 0.1 };
+        let full = Kernel::detect().counts(a.words(), b.words(), Some(mask.level(level)));
+        let bound = cost.distance(full) * frac;
+        for k in [Kernel::detect(), Kernel::portable()] {
+            let got = k.counts_bounded(a.words(), b.words(), Some(mask.level(level)), cost, bound);
+            if cost.distance(full) <= bound {
+                prop_assert_eq!(got, Some(full));
+            } else {
+                prop_assert_eq!(got, None);
+            }
+        }
+    }
+
+    #[test]
+    fn pyramid_equals_reference(k in kind(), seed: u64, small in any::<bool>()) {
+        let spec = if small { GridSpec::new(0.1, vec![12, 7, 5, 3]).expect("spec") } else { GridSpec::zhang2011() };
+        let g = grid(spec.finest(), k, seed);
+        let p = Pyramid::from_finest(&spec, g.clone()).expect("shape");
+        for level in 1..spec.level_count() {
+            prop_assert_eq!(p.level(level), &reference::downsample(&spec, &g, level));
+            prop_assert_eq!(&downsample(&g, spec.levels()[level]), p.level(level));
+        }
+    }
+}
+
+/// A small random matching setup on a 12/7/5/3 grid.
+fn small_setup(db_kinds: &[(Kind, u64, bool)], config: &MatchConfig) -> GridDatabase {
+    let spec = config.spec().expect("spec");
+    let mut db = GridDatabase::new(spec.clone());
+    for &(k, s, good) in db_kinds {
+        db.push(
+            &Pyramid::from_finest(&spec, grid(spec.finest(), k, s)).expect("shape"),
+            if good { 1.0 } else { 0.0 },
+        )
+        .expect("push");
+    }
+    db
+}
+
+fn small_config(
+    keeps: [usize; 4],
+    limits: [f64; 4],
+    running: bool,
+    rank_level: bool,
+) -> MatchConfig {
+    let mut c = MatchConfig::zhang2011();
+    c.side_m = 0.1;
+    for (i, (l, n)) in c.levels.iter_mut().zip([12, 7, 5, 3]).enumerate() {
+        l.cells = n;
+        l.keep = keeps[i];
+        l.limit = limits[i];
+    }
+    if running {
+        c.limit_applies_to = graspmatch_core::LimitTarget::RunningDistance;
+    }
+    if rank_level {
+        c.rank_by = graspmatch_core::RankBy::LevelDistance;
+    }
+    c
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn matcher_equals_reference(
+        entries in prop::collection::vec((kind(), any::<u64>(), any::<bool>()), 1..40),
+        qk in kind(), qs: u64,
+        keeps in [1usize..30, 1usize..30, 1usize..30, 1usize..30],
+        limits in [0.0..800.0f64, 0.0..200.0f64, 0.0..100.0f64, 0.0..40.0f64],
+        running: bool, rank_level: bool,
+    ) {
+        let config = small_config(keeps, limits, running, rank_level);
+        let db = small_setup(&entries, &config);
+        let view = db.view();
+        let m = Matcher::new(view.clone(), config.clone(), &Gripper::pr2()).expect("matcher");
+        let spec = config.spec().expect("spec");
+        let q = Pyramid::from_finest(&spec, grid(12, qk, qs)).expect("shape");
+        prop_assert_eq!(m.pruned_pool(&q), reference::pruned(&config, m.mask(), &view, q.levels()));
+        let k = keeps[0];
+        prop_assert_eq!(m.exhaustive_pool(&q, k), reference::exhaustive(&config, m.mask(), &view, q.levels(), k));
+        for mode in [MatchMode::Pruned, MatchMode::Exhaustive] {
+            let e = m.evaluate_with(&q, mode).expect("eval");
+            prop_assert!((0.0..=1.0).contains(&e.score));
+            if !e.neighbours.is_empty() {
+                let pool: Vec<(f64, f32)> = e.neighbours.iter().map(|n| (n.distance, n.label)).collect();
+                prop_assert!((e.score - reference::score(&pool)).abs() < 1e-12);
+            }
+        }
+    }
+}

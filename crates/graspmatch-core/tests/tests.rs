@@ -1,0 +1,12 @@
+//! Integration tests of graspmatch-core: one binary, one module per concern.
+
+mod core {
+    pub mod reference;
+
+    mod config;
+    mod formulas;
+    mod grid;
+    mod matcher;
+    mod properties;
+    mod pyramid;
+}
