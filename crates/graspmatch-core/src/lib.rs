@@ -45,6 +45,7 @@ pub mod grid;
 pub mod gripper;
 pub mod matcher;
 pub mod pyramid;
+pub mod reference;
 pub mod score;
 pub mod spec;
 pub mod synth;

@@ -1,8 +1,6 @@
 //! Integration tests of graspmatch-core: one binary, one module per concern.
 
 mod core {
-    pub mod reference;
-
     mod config;
     mod formulas;
     mod grid;

@@ -1,1 +1,48 @@
-fn main() {}
+//! `graspmatch`: the command-line front end. Thin by design: arguments are parsed into a
+//! validated configuration and handed to the libraries; every error is printed once, on one
+//! line, and the process exits with status 2.
+
+mod bench;
+mod cli;
+mod params;
+mod progress;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let cli = cli::Cli::parse();
+    init_logging(cli.verbose);
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            let chain: Vec<String> = err.chain().map(|e| e.to_string()).collect();
+            eprintln!("graspmatch: error: {}", chain.join(": ").replace('\n', " "));
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn init_logging(verbose: u8) {
+    use tracing_subscriber::EnvFilter;
+    let default = match verbose {
+        0 => "warn",
+        1 => "info",
+        _ => "debug",
+    };
+    let filter =
+        EnvFilter::try_from_env("GRASPMATCH_LOG").unwrap_or_else(|_| EnvFilter::new(default));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .try_init();
+}
+
+fn run(cli: cli::Cli) -> anyhow::Result<()> {
+    match cli.command {
+        cli::Command::Bench(cli::BenchCommand::Match(args)) => bench::run(args),
+        cli::Command::Params(args) => params::print(args),
+    }
+}

@@ -1,6 +1,6 @@
 //! The matcher on synthetic databases: against the references, across kernels and threads.
 
-use super::reference;
+use graspmatch_core::reference;
 use graspmatch_core::synth::{database_pyramids, hide_interior, single_view};
 use graspmatch_core::{
     GridDatabase, Gripper, GripperMask, Kernel, MatchConfig, MatchMode, Matcher, Pyramid, Status,

@@ -1,8 +1,8 @@
 //! Property tests: the fast kernels, pyramid and matcher against the plain references on
 //! random grids, including all-unknown, all-empty, all-occupied and single-cell grids.
 
-use super::reference;
 use graspmatch_core::pyramid::downsample;
+use graspmatch_core::reference;
 use graspmatch_core::{
     Cell, GridDatabase, GridSpec, Gripper, GripperMask, Kernel, LevelCost, MatchConfig, MatchMode,
     Matcher, Pyramid, TriGrid,

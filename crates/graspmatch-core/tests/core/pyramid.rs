@@ -1,7 +1,7 @@
 //! The pyramid's cell mapping and downsampling rule.
 
-use super::reference;
 use graspmatch_core::pyramid::{coarse_index, downsample};
+use graspmatch_core::reference;
 use graspmatch_core::{Cell, GridSpec, Pyramid, TriGrid};
 
 #[test]

@@ -1,9 +1,11 @@
-//! Plain reference implementations, written for obviousness rather than speed. The fast
-//! paths are held to these.
+//! Plain reference implementations of the paper's formulas, written for obviousness rather
+//! than speed: cell by cell with [`Cell`] values, full sorts at every level.
+//!
+//! They are the oracle the property tests hold the fast kernels, pyramid and matcher to,
+//! and the baseline the benchmarks report speed-ups against. They panic on inconsistent
+//! shapes: they are for tests and benchmarks, not for input that users control.
 
-use graspmatch_core::{
-    Cell, DatabaseView, GridSpec, GripperMask, LimitTarget, MatchConfig, RankBy, TriGrid,
-};
+use crate::{Cell, DatabaseView, GridSpec, GripperMask, LimitTarget, MatchConfig, RankBy, TriGrid};
 
 /// `(inside, outside)` mismatch counts, cell by cell.
 pub fn mismatches(q: &TriGrid, e: &TriGrid, mask: Option<(&GripperMask, usize)>) -> (u32, u32) {
