@@ -49,8 +49,55 @@ impl LevelCost {
     }
 }
 
-/// Words per chunk between two checks of the early-exit bound (4096 cells).
+/// Most words between two checks of the early-exit bound (4096 cells).
 const CHUNK: usize = 64;
+
+/// A cell mask (one bit per cell, same indexing as [`crate::TriGrid`]) prepared for the
+/// kernels: the words are split into runs that touch the mask and runs that do not, so
+/// that the masked population count is only paid where the mask has bits. The gripper
+/// volume covers about a third of the words of a 40³ grid, which makes the weighted
+/// distance about 1.4 popcounts a word instead of 2.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WordMask {
+    bits: Vec<u64>,
+    segments: Vec<Segment>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Segment {
+    start: usize,
+    end: usize,
+    masked: bool,
+}
+
+impl WordMask {
+    /// A mask from its bits.
+    pub fn new(bits: Vec<u64>) -> Self {
+        let mut segments: Vec<Segment> = Vec::new();
+        for (i, &w) in bits.iter().enumerate() {
+            let masked = w != 0;
+            match segments.last_mut() {
+                Some(s) if s.masked == masked && s.end - s.start < CHUNK => s.end = i + 1,
+                _ => segments.push(Segment {
+                    start: i,
+                    end: i + 1,
+                    masked,
+                }),
+            }
+        }
+        Self { bits, segments }
+    }
+
+    /// The mask bits.
+    pub fn bits(&self) -> &[u64] {
+        &self.bits
+    }
+
+    /// Number of cells in the mask.
+    pub fn count(&self) -> usize {
+        self.bits.iter().map(|w| w.count_ones() as usize).sum()
+    }
+}
 
 /// A distance kernel, chosen for the running CPU.
 ///
@@ -103,7 +150,7 @@ impl Kernel {
     ///
     /// # Panics
     /// When the lengths disagree; callers check shapes once, up front.
-    pub fn counts(&self, q: &[u64], e: &[u64], mask: Option<&[u64]>) -> MismatchCounts {
+    pub fn counts(&self, q: &[u64], e: &[u64], mask: Option<&WordMask>) -> MismatchCounts {
         self.counts_bounded(q, e, mask, LevelCost::UNIFORM, f64::INFINITY)
             .unwrap_or_default()
     }
@@ -115,14 +162,14 @@ impl Kernel {
         &self,
         q: &[u64],
         e: &[u64],
-        mask: Option<&[u64]>,
+        mask: Option<&WordMask>,
         cost: LevelCost,
         bound: f64,
     ) -> Option<MismatchCounts> {
         assert_eq!(q.len(), e.len(), "query and entry word counts differ");
         assert!(q.len().is_multiple_of(2), "word slices hold two bitsets");
         if let Some(m) = mask {
-            assert_eq!(m.len() * 2, q.len(), "mask has the wrong word count");
+            assert_eq!(m.bits.len() * 2, q.len(), "mask has the wrong word count");
         }
         match self.0 {
             Isa::Portable => counts_impl(q, e, mask, cost, bound),
@@ -139,7 +186,7 @@ impl Kernel {
 fn counts_avx2(
     q: &[u64],
     e: &[u64],
-    mask: Option<&[u64]>,
+    mask: Option<&WordMask>,
     cost: LevelCost,
     bound: f64,
 ) -> Option<MismatchCounts> {
@@ -150,7 +197,7 @@ fn counts_avx2(
 fn counts_impl(
     q: &[u64],
     e: &[u64],
-    mask: Option<&[u64]>,
+    mask: Option<&WordMask>,
     cost: LevelCost,
     bound: f64,
 ) -> Option<MismatchCounts> {
@@ -159,31 +206,46 @@ fn counts_impl(
     let (eo, ee) = e.split_at(w);
     let mut total = 0u32;
     let mut inside = 0u32;
-    let mut start = 0;
-    while start < w {
-        let end = (start + CHUNK).min(w);
-        let (qo, qe, eo, ee) = (
-            &qo[start..end],
-            &qe[start..end],
-            &eo[start..end],
-            &ee[start..end],
-        );
-        match mask {
-            Some(m) => {
-                let m = &m[start..end];
-                let (t, i) = chunk_masked(qo, qe, eo, ee, m);
-                total += t;
-                inside += i;
-            }
-            None => total += chunk_plain(qo, qe, eo, ee),
-        }
-        start = end;
+    let check = |total: u32, inside: u32, end: usize| {
         let partial = MismatchCounts {
             inside,
             outside: total - inside,
         };
-        if start < w && cost.distance(partial) > bound {
-            return None;
+        end < w && cost.distance(partial) > bound
+    };
+    match mask {
+        Some(m) => {
+            for s in &m.segments {
+                let r = s.start..s.end;
+                let (a, b, c, d) = (
+                    &qo[r.clone()],
+                    &qe[r.clone()],
+                    &eo[r.clone()],
+                    &ee[r.clone()],
+                );
+                if s.masked {
+                    let (t, i) = chunk_masked(a, b, c, d, &m.bits[r]);
+                    total += t;
+                    inside += i;
+                } else {
+                    total += chunk_plain(a, b, c, d);
+                }
+                if check(total, inside, s.end) {
+                    return None;
+                }
+            }
+        }
+        None => {
+            let mut start = 0;
+            while start < w {
+                let end = (start + CHUNK).min(w);
+                let r = start..end;
+                total += chunk_plain(&qo[r.clone()], &qe[r.clone()], &eo[r.clone()], &ee[r]);
+                start = end;
+                if check(total, inside, end) {
+                    return None;
+                }
+            }
         }
     }
     let c = MismatchCounts {
@@ -195,20 +257,21 @@ fn counts_impl(
 
 #[inline(always)]
 fn chunk_plain(qo: &[u64], qe: &[u64], eo: &[u64], ee: &[u64]) -> u32 {
-    let mut t = 0u32;
+    // u64 lanes accumulate without the narrowing shuffles a u32 sum costs in vector code.
+    let mut t = 0u64;
     for (((a, b), c), d) in qo.iter().zip(qe).zip(eo).zip(ee) {
-        t += ((a & d) | (b & c)).count_ones();
+        t += ((a & d) | (b & c)).count_ones() as u64;
     }
-    t
+    t as u32
 }
 
 #[inline(always)]
 fn chunk_masked(qo: &[u64], qe: &[u64], eo: &[u64], ee: &[u64], m: &[u64]) -> (u32, u32) {
-    let (mut t, mut i) = (0u32, 0u32);
+    let (mut t, mut i) = (0u64, 0u64);
     for ((((a, b), c), d), k) in qo.iter().zip(qe).zip(eo).zip(ee).zip(m) {
         let x = (a & d) | (b & c);
-        t += x.count_ones();
-        i += (x & k).count_ones();
+        t += x.count_ones() as u64;
+        i += (x & k).count_ones() as u64;
     }
-    (t, i)
+    (t as u32, i as u32)
 }

@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::distance::WordMask;
 use crate::error::CoreError;
 use crate::grid::words_for;
 use crate::spec::GridSpec;
@@ -182,7 +183,7 @@ impl Gripper {
 /// paper) in the cell distance at the gripper-weighted levels.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct GripperMask {
-    levels: Vec<Vec<u64>>,
+    levels: Vec<WordMask>,
 }
 
 impl GripperMask {
@@ -203,27 +204,24 @@ impl GripperMask {
                         }
                     }
                 }
-                bits
+                WordMask::new(bits)
             })
             .collect();
         Self { levels }
     }
 
-    /// The mask bitset of level `level` (one bit per cell, same indexing as [`crate::TriGrid`]).
-    pub fn level(&self, level: usize) -> &[u64] {
+    /// The mask of level `level` (one bit per cell, same indexing as [`crate::TriGrid`]).
+    pub fn level(&self, level: usize) -> &WordMask {
         &self.levels[level]
     }
 
     /// Number of cells of level `level` in the gripper volume.
     pub fn count(&self, level: usize) -> usize {
-        self.levels[level]
-            .iter()
-            .map(|w| w.count_ones() as usize)
-            .sum()
+        self.levels[level].count()
     }
 
     /// True when cell `idx` (linear index) of level `level` is in the gripper volume.
     pub fn contains(&self, level: usize, idx: usize) -> bool {
-        self.levels[level][idx / 64] >> (idx % 64) & 1 == 1
+        self.levels[level].bits()[idx / 64] >> (idx % 64) & 1 == 1
     }
 }

@@ -53,7 +53,7 @@ pub mod synth;
 pub use cell::Cell;
 pub use config::{LevelParams, LimitTarget, MatchConfig, RankBy};
 pub use database::{DatabaseView, GridDatabase};
-pub use distance::{Kernel, LevelCost, MismatchCounts};
+pub use distance::{Kernel, LevelCost, MismatchCounts, WordMask};
 pub use error::CoreError;
 pub use grid::{TriGrid, words_for};
 pub use gripper::{Aabb, Gripper, GripperBoxes, GripperMask};

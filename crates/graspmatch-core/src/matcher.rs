@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{LimitTarget, MatchConfig, RankBy};
 use crate::database::DatabaseView;
-use crate::distance::{Kernel, LevelCost};
+use crate::distance::{Kernel, LevelCost, WordMask};
 use crate::error::CoreError;
 use crate::gripper::{Gripper, GripperMask};
 use crate::pyramid::Pyramid;
@@ -260,7 +260,7 @@ impl<'a> Matcher<'a> {
         Ok(())
     }
 
-    fn mask_for(&self, level: usize) -> Option<&[u64]> {
+    fn mask_for(&self, level: usize) -> Option<&WordMask> {
         self.config.levels[level]
             .gripper_weighted
             .then(|| self.mask.level(level))

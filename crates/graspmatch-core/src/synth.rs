@@ -90,15 +90,22 @@ pub struct SyntheticScene {
 }
 
 impl SyntheticScene {
-    /// A random scene drawn from `rng`.
+    /// A random scene drawn from `rng`, shaped like a grasp: the part of an object that
+    /// lies between the fingers (a slab, a cylinder or a ball, tilted a little, offset along
+    /// the approach and closing axes), sometimes a table behind it and sometimes clutter.
     pub fn random(rng: &mut impl Rng) -> Self {
-        let count = rng.random_range(1..=2);
-        let solids = (0..count).map(|_| random_solid(rng)).collect();
+        let mut solids = vec![grasped_solid(rng)];
+        if rng.random_bool(0.2) {
+            solids.push(random_solid(rng));
+        }
         let plane = rng.random_bool(0.4).then(|| {
-            let n = random_unit(rng);
+            // A table beyond the object along the approach axis (the gripper comes from
+            // above), tilted up to ~30 degrees.
+            let t = random_unit(rng);
+            let n = normalise([1.0, 0.5 * t[1], 0.5 * t[2]]);
             HalfSpace {
-                normal: n,
-                offset: rng.random_range(-0.06..-0.02),
+                normal: [-n[0], -n[1], -n[2]],
+                offset: -rng.random_range(0.015..0.06),
             }
         });
         Self { solids, plane }
@@ -123,29 +130,52 @@ impl SyntheticScene {
             }
         })
     }
+}
 
-    /// A synthetic label: 1 (good) when the closing region is 15 % to 70 % full and the
-    /// fingers and palm are free, else 0.
-    pub fn label(&self, spec: &GridSpec, gripper: &Gripper) -> f32 {
+/// The synthetic label rule, on a perfect grid's finest level: good (1) when no occupied
+/// cell lies in the fingers or the palm (the open gripper is free) and 10 % to 90 % of the
+/// closing region is occupied (there is something to hold, and air to close through).
+#[derive(Debug, Clone)]
+pub struct SyntheticLabeler {
+    closing: Vec<u64>,
+    body: Vec<u64>,
+    closing_cells: u32,
+}
+
+impl SyntheticLabeler {
+    /// The rule for `gripper` on the finest level of `spec`.
+    pub fn new(spec: &GridSpec, gripper: &Gripper) -> Self {
         let boxes = gripper.boxes();
         let n = spec.finest();
-        let (mut inside, mut closing, mut collide) = (0usize, 0usize, false);
+        let mut closing = vec![0u64; crate::grid::words_for(n)];
+        let mut body = closing.clone();
         for k in 0..n {
             for j in 0..n {
                 for i in 0..n {
                     let p = spec.cell_centre(0, [i, j, k]);
-                    let solid = self.contains(p);
+                    let idx = i + n * (j + n * k);
                     if boxes.closing_region.contains(p) {
-                        closing += 1;
-                        inside += solid as usize;
-                    } else if solid && boxes.contains(p) {
-                        collide = true;
+                        closing[idx / 64] |= 1 << (idx % 64);
+                    } else if boxes.contains(p) {
+                        body[idx / 64] |= 1 << (idx % 64);
                     }
                 }
             }
         }
-        let fill = inside as f32 / closing.max(1) as f32;
-        if !collide && (0.15..=0.7).contains(&fill) {
+        let closing_cells = closing.iter().map(|w| w.count_ones()).sum();
+        Self {
+            closing,
+            body,
+            closing_cells,
+        }
+    }
+
+    /// 1 for a good grasp, 0 for a bad one.
+    pub fn label(&self, grid: &TriGrid) -> f32 {
+        let occ = grid.occupied_words();
+        let hit = |m: &[u64]| -> u32 { occ.iter().zip(m).map(|(a, b)| (a & b).count_ones()).sum() };
+        let fill = hit(&self.closing) as f32 / self.closing_cells.max(1) as f32;
+        if hit(&self.body) == 0 && (0.1..=0.9).contains(&fill) {
             1.0
         } else {
             0.0
@@ -212,8 +242,8 @@ pub fn single_view(grid: &TriGrid, axis: usize, positive: bool) -> TriGrid {
     out
 }
 
-/// `count` random labelled perfect-information pyramids, reproducible from `seed`; each
-/// query is generated on its own stream so that any prefix is the same.
+/// `count` random labelled perfect-information pyramids, reproducible from `seed`; grid
+/// `i` is drawn from its own stream, so any prefix of a larger set is the same.
 pub fn database_pyramids(
     spec: &GridSpec,
     gripper: &Gripper,
@@ -221,19 +251,94 @@ pub fn database_pyramids(
     seed: u64,
 ) -> Vec<(Pyramid, f32)> {
     use rayon::prelude::*;
+    let labeler = SyntheticLabeler::new(spec, gripper);
     (0..count)
         .into_par_iter()
         .map(|i| {
             let mut rng =
                 ChaCha8Rng::seed_from_u64(seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-            let scene = SyntheticScene::random(&mut rng);
-            let label = scene.label(spec, gripper);
-            let grid = scene.perfect_grid(spec);
+            let grid = SyntheticScene::random(&mut rng).perfect_grid(spec);
+            let label = labeler.label(&grid);
             let pyramid = Pyramid::from_finest(spec, grid)
-                .unwrap_or_else(|_| unreachable!("finest grid built from the spec"));
+                .unwrap_or_else(|_| unreachable!("the finest grid is built from the spec"));
             (pyramid, label)
         })
         .collect()
+}
+
+fn normalise(v: [f32; 3]) -> [f32; 3] {
+    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt().max(1e-9);
+    v.map(|x| x / n)
+}
+
+/// A rotation by up to `max_rad` about a random axis, as rows of a matrix.
+fn small_rotation(rng: &mut impl Rng, max_rad: f32) -> [[f32; 3]; 3] {
+    let a = random_unit(rng);
+    let t = rng.random_range(-max_rad..max_rad);
+    let (s, c) = t.sin_cos();
+    let k = 1.0 - c;
+    [
+        [
+            c + a[0] * a[0] * k,
+            a[0] * a[1] * k - a[2] * s,
+            a[0] * a[2] * k + a[1] * s,
+        ],
+        [
+            a[1] * a[0] * k + a[2] * s,
+            c + a[1] * a[1] * k,
+            a[1] * a[2] * k - a[0] * s,
+        ],
+        [
+            a[2] * a[0] * k - a[1] * s,
+            a[2] * a[1] * k + a[0] * s,
+            c + a[2] * a[2] * k,
+        ],
+    ]
+}
+
+/// The object part a grasp closes on.
+fn grasped_solid(rng: &mut impl Rng) -> Solid {
+    let tilt = small_rotation(rng, 0.45);
+    // Where the object's palm-side surface sits along the approach axis.
+    let front = rng.random_range(-0.035..0.03);
+    let off_y = rng.random_range(-0.02..0.02);
+    let off_z = rng.random_range(-0.02..0.02);
+    match rng.random_range(0..3) {
+        0 => {
+            let width = rng.random_range(0.008..0.11);
+            let half = [0.06, 0.5 * width, rng.random_range(0.005..0.08)];
+            Solid {
+                kind: SolidKind::Box { half },
+                centre: [front + half[0], off_y, off_z],
+                axes: tilt,
+            }
+        }
+        1 => {
+            let radius = rng.random_range(0.006..0.055);
+            // Axis along z (a standing can seen from the side) or along x (from above).
+            let axes = if rng.random_bool(0.6) {
+                tilt
+            } else {
+                [tilt[2], tilt[1], tilt[0]]
+            };
+            Solid {
+                kind: SolidKind::Cylinder {
+                    radius,
+                    half_length: rng.random_range(0.02..0.1),
+                },
+                centre: [front + radius, off_y, off_z],
+                axes,
+            }
+        }
+        _ => {
+            let radius = rng.random_range(0.01..0.05);
+            Solid {
+                kind: SolidKind::Sphere { radius },
+                centre: [front + radius, off_y, off_z],
+                axes: tilt,
+            }
+        }
+    }
 }
 
 fn random_unit(rng: &mut impl Rng) -> [f32; 3] {
