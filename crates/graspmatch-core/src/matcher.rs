@@ -281,7 +281,8 @@ impl<'a> Matcher<'a> {
             known_fraction,
             neighbours: Vec::new(),
         };
-        if q.finest().is_all_unknown() {
+        // Judged on every level: a pyramid given level by level may know coarse cells only.
+        if q.levels().iter().all(|g| g.is_all_unknown()) {
             return Ok(fallback(Status::AllUnknown));
         }
         let pool = match mode {

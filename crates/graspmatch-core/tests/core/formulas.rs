@@ -242,3 +242,39 @@ fn score_of_three_neighbours_end_to_end() {
     assert!(layer_in > 0);
     assert!(m40 > 0.1 * 1600.0 - 1e-9 && m40 < 0.9 * 1600.0 + 1e-9);
 }
+
+#[test]
+fn pruning_limits_and_keeps_by_hand() {
+    // Entries differ from the (all-empty) query only at the 5-cell level's corner cells:
+    // entry e has e+7 occupied cells there (and nothing known at finer levels), so
+    // b_5 = 7, 8, 9, 10, 11. The limit 9 drops the last two. With keep = 2 at the 5-cell
+    // level only entries 0 and 1 go on; the unknown finer levels add nothing, so the pool is
+    // entries 0, 1 with d = 0.010 * 7 and 0.010 * 8.
+    let mut config = MatchConfig::zhang2011();
+    config.levels[3].keep = 2;
+    let spec = config.spec().expect("preset");
+    let unknown = |n| TriGrid::unknown(n);
+    let mut db = GridDatabase::new(spec.clone());
+    for e in 0..5 {
+        let mut g5 = TriGrid::empty(5);
+        for idx in 0..(7 + e) {
+            g5.set_linear(idx, Cell::Occupied);
+        }
+        let p = Pyramid::from_levels(&spec, vec![unknown(40), unknown(25), unknown(10), g5]).expect("shapes");
+        db.push(&p, (e % 2) as f32).expect("push");
+    }
+    let m = Matcher::new(db.view(), config.clone(), &Gripper::pr2()).expect("matcher");
+    let q = Pyramid::from_levels(&spec, vec![unknown(40), unknown(25), unknown(10), TriGrid::empty(5)]).expect("shapes");
+    let pool = m.pruned_pool(&q);
+    assert_eq!(pool.len(), 2);
+    assert_eq!(pool[0].0, 0);
+    assert_eq!(pool[1].0, 1);
+    assert!((pool[0].1 - 0.07).abs() < 1e-12 && (pool[1].1 - 0.08).abs() < 1e-12);
+    // Score: weights 1 and 0, labels 0 and 1 → S = 0.
+    let e = m.evaluate(&q).expect("eval");
+    assert_eq!(e.score, 0.0);
+    // Without the keep, three entries pass the limit (b = 7, 8, 9).
+    config.levels[3].keep = 4000;
+    let m = Matcher::new(db.view(), config, &Gripper::pr2()).expect("matcher");
+    assert_eq!(m.pruned_pool(&q).iter().map(|p| p.0).collect::<Vec<_>>(), vec![0, 1, 2]);
+}

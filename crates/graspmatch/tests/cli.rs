@@ -1,0 +1,89 @@
+//! The binary end to end: exit statuses, one-line errors, JSON figures.
+
+use std::process::{Command, Output};
+
+fn graspmatch(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_graspmatch"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn temp_file(name: &str, contents: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("graspmatch-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let p = dir.join(name);
+    std::fs::write(&p, contents).expect("write");
+    p
+}
+
+#[test]
+fn params_prints_the_preset_as_toml_that_reads_back() {
+    let o = graspmatch(&["params"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout).expect("utf-8");
+    assert!(text.contains("weight = 0.681"));
+    let p = temp_file("roundtrip.toml", &text);
+    let o = graspmatch(&["params", "--params", p.to_str().expect("utf-8 path")]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(String::from_utf8(o.stdout).expect("utf-8"), text);
+}
+
+#[test]
+fn bad_parameter_files_exit_2_with_one_line_naming_the_file() {
+    let cases = [
+        ("syntax.toml", "side_m = = 3"),
+        ("unknown-key.toml", "limits = [1, 2]"),
+        ("negative.toml", "side_m = -0.12"),
+        ("levels.toml", "[[levels]]\ncells = 40\nweight = 1.0\nkeep = 0\nlimit = 1.0\ngripper_weighted = true"),
+    ];
+    for (name, text) in cases {
+        let p = temp_file(name, text);
+        let o = graspmatch(&["params", "--params", p.to_str().expect("utf-8 path")]);
+        assert_eq!(o.status.code(), Some(2), "{name}");
+        let err = stderr(&o);
+        assert_eq!(err.trim_end().lines().count(), 1, "{name}: {err}");
+        assert!(err.contains(name), "{name}: {err}");
+    }
+    let o = graspmatch(&["params", "--params", "/nonexistent/params.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("/nonexistent/params.toml"));
+    let o = graspmatch(&["params", "--preset", "nope"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("nope"));
+}
+
+#[test]
+fn bad_usage_exits_2() {
+    let o = graspmatch(&["no-such-command"]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = graspmatch(&["bench", "match", "--db-grids", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn bench_match_json_has_the_tracked_figures() {
+    let o = graspmatch(&[
+        "bench", "match", "--db-grids", "60", "--queries", "12", "--exhaustive-queries", "3", "--reference-queries", "2", "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    for key in [
+        "db_grids",
+        "threads",
+        "queries_per_s",
+        "reference_queries_per_s",
+        "exhaustive_bytes_per_s",
+        "memory_read_bytes_per_s",
+        "bytes_per_entry",
+    ] {
+        assert!(v[key].as_f64().is_some_and(|x| x > 0.0), "{key}: {v}");
+    }
+    assert_eq!(v["db_grids"], 60);
+    // 40³, 25³, 10³ and 5³ cells, two bits each, padded to words, plus a 4-byte label.
+    assert_eq!(v["bytes_per_entry"], 2.0 * 8.0 * (1000.0 + 245.0 + 16.0 + 2.0) + 4.0);
+}
