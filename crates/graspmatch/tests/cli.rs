@@ -39,7 +39,10 @@ fn bad_parameter_files_exit_2_with_one_line_naming_the_file() {
         ("syntax.toml", "side_m = = 3"),
         ("unknown-key.toml", "limits = [1, 2]"),
         ("negative.toml", "side_m = -0.12"),
-        ("levels.toml", "[[levels]]\ncells = 40\nweight = 1.0\nkeep = 0\nlimit = 1.0\ngripper_weighted = true"),
+        (
+            "levels.toml",
+            "[[levels]]\ncells = 40\nweight = 1.0\nkeep = 0\nlimit = 1.0\ngripper_weighted = true",
+        ),
     ];
     for (name, text) in cases {
         let p = temp_file(name, text);
@@ -68,7 +71,17 @@ fn bad_usage_exits_2() {
 #[test]
 fn bench_match_json_has_the_tracked_figures() {
     let o = graspmatch(&[
-        "bench", "match", "--db-grids", "60", "--queries", "12", "--exhaustive-queries", "3", "--reference-queries", "2", "--json",
+        "bench",
+        "match",
+        "--db-grids",
+        "60",
+        "--queries",
+        "12",
+        "--exhaustive-queries",
+        "3",
+        "--reference-queries",
+        "2",
+        "--json",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
@@ -85,5 +98,8 @@ fn bench_match_json_has_the_tracked_figures() {
     }
     assert_eq!(v["db_grids"], 60);
     // 40³, 25³, 10³ and 5³ cells, two bits each, padded to words, plus a 4-byte label.
-    assert_eq!(v["bytes_per_entry"], 2.0 * 8.0 * (1000.0 + 245.0 + 16.0 + 2.0) + 4.0);
+    assert_eq!(
+        v["bytes_per_entry"],
+        2.0 * 8.0 * (1000.0 + 245.0 + 16.0 + 2.0) + 4.0
+    );
 }

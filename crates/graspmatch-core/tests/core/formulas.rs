@@ -260,11 +260,16 @@ fn pruning_limits_and_keeps_by_hand() {
         for idx in 0..(7 + e) {
             g5.set_linear(idx, Cell::Occupied);
         }
-        let p = Pyramid::from_levels(&spec, vec![unknown(40), unknown(25), unknown(10), g5]).expect("shapes");
+        let p = Pyramid::from_levels(&spec, vec![unknown(40), unknown(25), unknown(10), g5])
+            .expect("shapes");
         db.push(&p, (e % 2) as f32).expect("push");
     }
     let m = Matcher::new(db.view(), config.clone(), &Gripper::pr2()).expect("matcher");
-    let q = Pyramid::from_levels(&spec, vec![unknown(40), unknown(25), unknown(10), TriGrid::empty(5)]).expect("shapes");
+    let q = Pyramid::from_levels(
+        &spec,
+        vec![unknown(40), unknown(25), unknown(10), TriGrid::empty(5)],
+    )
+    .expect("shapes");
     let pool = m.pruned_pool(&q);
     assert_eq!(pool.len(), 2);
     assert_eq!(pool[0].0, 0);
@@ -276,5 +281,8 @@ fn pruning_limits_and_keeps_by_hand() {
     // Without the keep, three entries pass the limit (b = 7, 8, 9).
     config.levels[3].keep = 4000;
     let m = Matcher::new(db.view(), config, &Gripper::pr2()).expect("matcher");
-    assert_eq!(m.pruned_pool(&q).iter().map(|p| p.0).collect::<Vec<_>>(), vec![0, 1, 2]);
+    assert_eq!(
+        m.pruned_pool(&q).iter().map(|p| p.0).collect::<Vec<_>>(),
+        vec![0, 1, 2]
+    );
 }
