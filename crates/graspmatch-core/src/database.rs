@@ -137,13 +137,7 @@ impl GridDatabase {
         if !(0.0..=1.0).contains(&label) {
             return Err(CoreError::InvalidLabel(label));
         }
-        if pyramid.levels().len() != self.spec.level_count()
-            || pyramid
-                .levels()
-                .iter()
-                .zip(self.spec.levels())
-                .any(|(g, &n)| g.n() != n)
-        {
+        if !pyramid.fits(&self.spec) {
             return Err(CoreError::ShapeMismatch(
                 "pyramid does not match the database's grid spec".into(),
             ));

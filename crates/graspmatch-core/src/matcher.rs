@@ -245,12 +245,7 @@ impl<'a> Matcher<'a> {
 
     fn check_query(&self, q: &Pyramid) -> Result<(), CoreError> {
         let spec = self.db.spec();
-        if q.levels().len() != spec.level_count()
-            || q.levels()
-                .iter()
-                .zip(spec.levels())
-                .any(|(g, &n)| g.n() != n)
-        {
+        if !q.fits(spec) {
             return Err(CoreError::ShapeMismatch(format!(
                 "query pyramid levels {:?} do not match the database's {:?}",
                 q.levels().iter().map(|g| g.n()).collect::<Vec<_>>(),

@@ -50,9 +50,7 @@ impl Pyramid {
     /// A pyramid from grids already computed for every level (e.g. read from a database).
     /// Only the sizes are checked against `spec`; the levels are trusted to be consistent.
     pub fn from_levels(spec: &GridSpec, levels: Vec<TriGrid>) -> Result<Self, CoreError> {
-        if levels.len() != spec.level_count()
-            || levels.iter().zip(spec.levels()).any(|(g, &n)| g.n() != n)
-        {
+        if !fits(&levels, spec) {
             return Err(CoreError::ShapeMismatch(format!(
                 "pyramid levels {:?} do not match the spec's {:?}",
                 levels.iter().map(TriGrid::n).collect::<Vec<_>>(),
@@ -60,6 +58,11 @@ impl Pyramid {
             )));
         }
         Ok(Self { levels })
+    }
+
+    /// True when the pyramid has the levels of `spec` (same count, same cells a side).
+    pub fn fits(&self, spec: &GridSpec) -> bool {
+        fits(&self.levels, spec)
     }
 
     /// The grid of level `level` (0 = finest).
@@ -81,6 +84,10 @@ impl Pyramid {
     pub fn word_count(&self) -> usize {
         self.levels.iter().map(|g| g.words().len()).sum()
     }
+}
+
+fn fits(levels: &[TriGrid], spec: &GridSpec) -> bool {
+    levels.len() == spec.level_count() && levels.iter().zip(spec.levels()).all(|(g, &n)| g.n() == n)
 }
 
 /// Downsamples `fine` to `n_c` cells a side by the paper's rule (see the module doc).

@@ -266,6 +266,26 @@ pub fn database_pyramids(
         .collect()
 }
 
+/// `count` query pyramids of new synthetic grids (drawn from `seed`): a third perfect, a
+/// third with hidden interiors (the paper's "ideal" grids), a third single views along an
+/// axis, as a sensor would give.
+pub fn query_pyramids(spec: &GridSpec, gripper: &Gripper, count: usize, seed: u64) -> Vec<Pyramid> {
+    use rayon::prelude::*;
+    database_pyramids(spec, gripper, count, seed)
+        .into_par_iter()
+        .enumerate()
+        .map(|(i, (p, _))| {
+            let g = match i % 3 {
+                0 => p.finest().clone(),
+                1 => hide_interior(p.finest()),
+                _ => single_view(p.finest(), (i / 3) % 3, i % 2 == 0),
+            };
+            Pyramid::from_finest(spec, g)
+                .unwrap_or_else(|_| unreachable!("the finest grid is built from the spec"))
+        })
+        .collect()
+}
+
 fn normalise(v: [f32; 3]) -> [f32; 3] {
     let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt().max(1e-9);
     v.map(|x| x / n)

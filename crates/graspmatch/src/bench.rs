@@ -8,8 +8,8 @@
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use graspmatch_core::synth::{database_pyramids, hide_interior, single_view};
-use graspmatch_core::{GridDatabase, Gripper, MatchMode, Matcher, Pyramid, Status, reference};
+use graspmatch_core::synth::{database_pyramids, query_pyramids};
+use graspmatch_core::{GridDatabase, Gripper, MatchMode, Matcher, Status, reference};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -43,28 +43,7 @@ fn pool(threads: usize) -> anyhow::Result<rayon::ThreadPool> {
         .context("cannot start worker threads")
 }
 
-/// Synthetic query grids: a third perfect, a third with hidden interiors (the paper's
-/// "ideal" grids), a third single views along a random axis.
-fn make_queries(
-    spec: &graspmatch_core::GridSpec,
-    count: usize,
-    seed: u64,
-) -> anyhow::Result<Vec<Pyramid>> {
-    database_pyramids(spec, &Gripper::pr2(), count, seed)
-        .into_par_iter()
-        .enumerate()
-        .map(|(i, (p, _))| {
-            let g = match i % 3 {
-                0 => p.finest().clone(),
-                1 => hide_interior(p.finest()),
-                _ => single_view(p.finest(), (i / 3) % 3, i % 2 == 0),
-            };
-            Ok(Pyramid::from_finest(spec, g)?)
-        })
-        .collect()
-}
-
-/// Reads `bytes` of memory on `threads` threads; best of three, bytes per second.
+/// Reads 1 GiB of memory on `threads` threads; best of three, bytes per second.
 fn memory_read_bandwidth(threads: &rayon::ThreadPool) -> f64 {
     let words = (1usize << 30) / 8;
     let buf: Vec<u64> = (0..words as u64).collect();
@@ -114,7 +93,7 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
         .queries
         .max(args.exhaustive_queries)
         .max(args.reference_queries);
-    let queries = make_queries(&spec, max_q, args.seed ^ 0xA5A5_5A5A)?;
+    let queries = query_pyramids(&spec, &gripper, max_q, args.seed ^ 0xA5A5_5A5A);
     let view = db.view();
     let matcher = Matcher::new(view.clone(), config.clone(), &gripper)?;
 

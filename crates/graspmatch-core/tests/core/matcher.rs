@@ -1,7 +1,7 @@
 //! The matcher on synthetic databases: against the references, across kernels and threads.
 
 use graspmatch_core::reference;
-use graspmatch_core::synth::{database_pyramids, hide_interior, single_view};
+use graspmatch_core::synth::{database_pyramids, query_pyramids};
 use graspmatch_core::{
     GridDatabase, Gripper, GripperMask, Kernel, MatchConfig, MatchMode, Matcher, Pyramid, Status,
 };
@@ -18,18 +18,7 @@ fn synthetic_db(count: usize, seed: u64) -> (MatchConfig, GridDatabase) {
 
 fn queries(config: &MatchConfig, count: usize, seed: u64) -> Vec<Pyramid> {
     let spec = config.spec().expect("preset");
-    database_pyramids(&spec, &Gripper::pr2(), count, seed)
-        .into_iter()
-        .enumerate()
-        .map(|(i, (p, _))| {
-            let g = match i % 3 {
-                0 => p.finest().clone(),
-                1 => hide_interior(p.finest()),
-                _ => single_view(p.finest(), i % 3, i % 2 == 0),
-            };
-            Pyramid::from_finest(&spec, g).expect("shape")
-        })
-        .collect()
+    query_pyramids(&spec, &Gripper::pr2(), count, seed)
 }
 
 #[test]
