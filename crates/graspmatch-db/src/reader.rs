@@ -1,0 +1,250 @@
+//! Opening a database file: memory-mapped, every check made before any byte is trusted.
+
+use std::path::{Path, PathBuf};
+
+use graspmatch_core::{DatabaseView, TriGrid, words_for};
+use memmap2::Mmap;
+
+use crate::error::DbError;
+use crate::format::{
+    ALIGN, ENTRY_RECORD_LEN, FORMAT_VERSION, HEADER_LEN, Header, MAGIC, MAX_SECTIONS,
+    SECTION_RECORD_LEN, Section, header_crc, kind,
+};
+use crate::meta::{DbMetadata, EntryMeta};
+
+/// An open, checked database file.
+#[derive(Debug)]
+pub struct Database {
+    path: PathBuf,
+    map: Mmap,
+    meta: DbMetadata,
+    labels: Section,
+    entries: Section,
+    levels: Vec<Section>,
+}
+
+impl Database {
+    /// Opens and checks `path`: magic, version, header and section checksums, section
+    /// bounds and alignment, and that every section's size agrees with the metadata. A
+    /// foreign, newer, truncated or corrupted file is refused with an error naming it.
+    pub fn open(path: &Path) -> Result<Self, DbError> {
+        let p = path.to_path_buf();
+        let io = |source| DbError::Io {
+            path: p.clone(),
+            source,
+        };
+        let file = std::fs::File::open(path).map_err(io)?;
+        // SAFETY: the map is read-only; graspmatch never writes a database in place (it
+        // writes a new file and renames), so the mapped bytes do not change under us unless
+        // another program truncates the file, which the OS reports as SIGBUS, as for any
+        // memory-mapped reader.
+        let map = unsafe { Mmap::map(&file) }.map_err(io)?;
+        let truncated = |what: &str| DbError::Truncated {
+            path: p.clone(),
+            what: what.into(),
+        };
+        let corrupt = |what: String| DbError::Corrupt {
+            path: p.clone(),
+            what,
+        };
+        let bytes: &[u8] = &map;
+        let n = bytes.len().min(MAGIC.len());
+        if bytes[..n] != MAGIC[..n] {
+            return Err(DbError::Foreign { path: p });
+        }
+        if bytes.len() < HEADER_LEN {
+            return Err(truncated("the header is incomplete"));
+        }
+        let header = Header::decode(bytes);
+        if header.version > FORMAT_VERSION {
+            return Err(DbError::NewerVersion {
+                path: p,
+                found: header.version,
+                supported: FORMAT_VERSION,
+            });
+        }
+        if header.version == 0 {
+            return Err(corrupt("format version 0".into()));
+        }
+        if header.sections > MAX_SECTIONS {
+            return Err(corrupt(format!("{} sections listed", header.sections)));
+        }
+        let table_end = HEADER_LEN + header.sections as usize * SECTION_RECORD_LEN;
+        if bytes.len() < table_end {
+            return Err(truncated("the section table is incomplete"));
+        }
+        let table = &bytes[HEADER_LEN..table_end];
+        if header_crc(bytes, table) != header.crc {
+            return Err(corrupt("header checksum mismatch".into()));
+        }
+        if (bytes.len() as u64) < header.file_len {
+            return Err(truncated(&format!(
+                "{} of {} bytes present",
+                bytes.len(),
+                header.file_len
+            )));
+        }
+        if bytes.len() as u64 != header.file_len {
+            return Err(corrupt(format!(
+                "{} bytes, the header says {}",
+                bytes.len(),
+                header.file_len
+            )));
+        }
+        let sections: Vec<Section> = table
+            .chunks_exact(SECTION_RECORD_LEN)
+            .map(Section::decode)
+            .collect();
+        for s in &sections {
+            let end = s
+                .offset
+                .checked_add(s.len)
+                .ok_or_else(|| corrupt(format!("section {} overflows", s.kind)))?;
+            if end > header.file_len || s.offset < table_end as u64 || s.offset % ALIGN as u64 != 0
+            {
+                return Err(corrupt(format!(
+                    "section {} lies outside the file or is misaligned",
+                    s.kind
+                )));
+            }
+            let data = &bytes[s.offset as usize..end as usize];
+            if crc32fast::hash(data) != s.crc {
+                return Err(corrupt(format!(
+                    "checksum mismatch in section {}",
+                    section_name(s.kind)
+                )));
+            }
+        }
+        let find = |k: u32| {
+            sections
+                .iter()
+                .find(|s| s.kind == k)
+                .copied()
+                .ok_or_else(|| corrupt(format!("no {} section", section_name(k))))
+        };
+        let meta_s = find(kind::META)?;
+        let meta: DbMetadata = serde_json::from_slice(
+            &bytes[meta_s.offset as usize..(meta_s.offset + meta_s.len) as usize],
+        )
+        .map_err(|e| corrupt(format!("metadata: {e}")))?;
+        let count = meta.entries;
+        let labels = find(kind::LABELS)?;
+        let entries = find(kind::ENTRIES)?;
+        let want = |s: &Section, per: u64| {
+            if Some(s.len) == count.checked_mul(per) {
+                Ok(())
+            } else {
+                Err(corrupt(format!(
+                    "{} section has {} bytes, {count} entries need {per} each",
+                    section_name(s.kind),
+                    s.len
+                )))
+            }
+        };
+        want(&labels, 4)?;
+        want(&entries, ENTRY_RECORD_LEN as u64)?;
+        let mut levels = Vec::new();
+        for (j, &cells) in meta.spec.levels().iter().enumerate() {
+            let s = find(kind::LEVEL0 + j as u32)?;
+            want(&s, 16 * words_for(cells) as u64)?;
+            levels.push(s);
+        }
+        let db = Self {
+            path: p,
+            map,
+            meta,
+            labels,
+            entries,
+            levels,
+        };
+        db.view()?;
+        Ok(db)
+    }
+
+    fn section(&self, s: &Section) -> &[u8] {
+        &self.map[s.offset as usize..(s.offset + s.len) as usize]
+    }
+
+    /// The file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The metadata.
+    pub fn metadata(&self) -> &DbMetadata {
+        &self.meta
+    }
+
+    /// Number of entries.
+    pub fn len(&self) -> usize {
+        self.meta.entries as usize
+    }
+
+    /// True when the database has no entry.
+    pub fn is_empty(&self) -> bool {
+        self.meta.entries == 0
+    }
+
+    /// Size of the file, bytes.
+    pub fn file_len(&self) -> usize {
+        self.map.len()
+    }
+
+    /// Metadata of entry `i`, or `None` past the end.
+    pub fn entry(&self, i: usize) -> Option<EntryMeta> {
+        self.section(&self.entries)
+            .chunks_exact(ENTRY_RECORD_LEN)
+            .nth(i)
+            .map(EntryMeta::decode)
+    }
+
+    /// The grids and labels, viewed in place for the matcher.
+    pub fn view(&self) -> Result<DatabaseView<'_>, DbError> {
+        let corrupt = |what: String| DbError::Corrupt {
+            path: self.path.clone(),
+            what,
+        };
+        let labels: &[f32] = bytemuck::try_cast_slice(self.section(&self.labels))
+            .map_err(|e| corrupt(format!("labels: {e}")))?;
+        let levels = self
+            .levels
+            .iter()
+            .map(|s| {
+                bytemuck::try_cast_slice::<u8, u64>(self.section(s))
+                    .map_err(|e| corrupt(format!("grid level: {e}")))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        DatabaseView::new(self.meta.spec.clone(), levels, labels).map_err(|source| DbError::Core {
+            path: self.path.clone(),
+            source,
+        })
+    }
+
+    /// Checks every grid's bits (no cell both occupied and empty, no padding bit set) on top
+    /// of the checks `open` made. Returns the number of grids checked.
+    pub fn verify_grids(&self) -> Result<usize, DbError> {
+        let view = self.view()?;
+        for level in 0..self.meta.spec.level_count() {
+            let n = self.meta.spec.levels()[level];
+            for e in 0..view.len() {
+                TriGrid::from_words(n, view.entry_words(level, e).to_vec()).map_err(|source| {
+                    DbError::Corrupt {
+                        path: self.path.clone(),
+                        what: format!("entry {e}, level {n}: {source}"),
+                    }
+                })?;
+            }
+        }
+        Ok(view.len())
+    }
+}
+
+fn section_name(k: u32) -> String {
+    match k {
+        kind::META => "metadata".into(),
+        kind::LABELS => "labels".into(),
+        kind::ENTRIES => "entries".into(),
+        k if k >= kind::LEVEL0 => format!("grid level {}", k - kind::LEVEL0),
+        k => format!("kind {k}"),
+    }
+}

@@ -1,0 +1,128 @@
+//! Writing a database file atomically: to a temporary file beside the target, then rename.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use graspmatch_core::GridDatabase;
+
+#[cfg(target_endian = "big")]
+compile_error!(
+    "graspmatch-db stores little-endian words and maps them directly; big-endian hosts are not supported"
+);
+
+use crate::error::DbError;
+use crate::format::{
+    ALIGN, FORMAT_VERSION, HEADER_LEN, Header, SECTION_RECORD_LEN, Section, align_up, header_crc,
+    kind,
+};
+use crate::meta::{DbMetadata, EntryMeta};
+
+/// Writes `grids` with per-entry `entries` and `meta` to `path`.
+///
+/// The file appears complete or not at all: it is written to a temporary file in the same
+/// folder, flushed to disk, then renamed over `path`. `meta.entries` is set from `grids`.
+pub fn write(
+    path: &Path,
+    grids: &GridDatabase,
+    entries: &[EntryMeta],
+    meta: &DbMetadata,
+) -> Result<(), DbError> {
+    let core = |source| DbError::Core {
+        path: path.to_path_buf(),
+        source,
+    };
+    if entries.len() != grids.len() {
+        return Err(core(graspmatch_core::CoreError::ShapeMismatch(format!(
+            "{} grids but {} entry records",
+            grids.len(),
+            entries.len()
+        ))));
+    }
+    if &meta.spec != grids.spec() {
+        return Err(core(graspmatch_core::CoreError::ShapeMismatch(
+            "the metadata's grid spec is not the grids'".into(),
+        )));
+    }
+    let mut meta = meta.clone();
+    meta.entries = grids.len() as u64;
+    let meta_json = serde_json::to_vec_pretty(&meta).map_err(|e| DbError::Corrupt {
+        path: path.to_path_buf(),
+        what: format!("metadata cannot be encoded: {e}"),
+    })?;
+    let labels: Vec<u8> = grids
+        .labels()
+        .iter()
+        .flat_map(|l| l.to_le_bytes())
+        .collect();
+    let records: Vec<u8> = entries.iter().flat_map(|e| e.encode()).collect();
+
+    let mut payloads: Vec<(u32, &[u8])> = vec![
+        (kind::META, &meta_json),
+        (kind::LABELS, &labels),
+        (kind::ENTRIES, &records),
+    ];
+    for level in 0..grids.spec().level_count() {
+        payloads.push((
+            kind::LEVEL0 + level as u32,
+            bytemuck::cast_slice(grids.level_words(level)),
+        ));
+    }
+
+    let table_len = payloads.len() * SECTION_RECORD_LEN;
+    let mut offset = align_up(HEADER_LEN + table_len);
+    let mut sections = Vec::with_capacity(payloads.len());
+    for (k, bytes) in &payloads {
+        sections.push(Section {
+            kind: *k,
+            crc: crc32fast::hash(bytes),
+            offset: offset as u64,
+            len: bytes.len() as u64,
+        });
+        offset = align_up(offset + bytes.len());
+    }
+    let file_len = sections
+        .last()
+        .map_or(offset, |s| (s.offset + s.len) as usize);
+    let table: Vec<u8> = sections.iter().flat_map(|s| s.encode()).collect();
+    let mut header = Header {
+        version: FORMAT_VERSION,
+        sections: sections.len() as u32,
+        file_len: file_len as u64,
+        crc: 0,
+    };
+    header.crc = header_crc(&header.encode(), &table);
+
+    let tmp = temp_path(path);
+    let result = (|| -> std::io::Result<()> {
+        let file = std::fs::File::create(&tmp)?;
+        let mut out = std::io::BufWriter::with_capacity(1 << 20, file);
+        out.write_all(&header.encode())?;
+        out.write_all(&table)?;
+        let mut at = HEADER_LEN + table_len;
+        for (s, (_, bytes)) in sections.iter().zip(&payloads) {
+            let pad = s.offset as usize - at;
+            out.write_all(&[0u8; ALIGN][..pad])?;
+            out.write_all(bytes)?;
+            at = s.offset as usize + bytes.len();
+        }
+        let file = out.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        drop(file);
+        std::fs::rename(&tmp, path)
+    })();
+    result.map_err(|source| {
+        let _ = std::fs::remove_file(&tmp);
+        DbError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    })
+}
+
+/// `DIR/.NAME.tmp-PID` beside `path`.
+fn temp_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map_or_else(|| "db".into(), |n| n.to_string_lossy().into_owned());
+    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+}

@@ -1,0 +1,171 @@
+//! The database file: round trip, and refusal of every kind of bad file.
+
+use std::path::PathBuf;
+
+use graspmatch_core::synth::database_pyramids;
+use graspmatch_core::{GridDatabase, GridSpec, Gripper, MatchConfig, Matcher};
+use graspmatch_db::{Database, DbError, DbMetadata, EntryMeta, SourceMesh};
+
+fn dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("graspmatch-db-tests-{}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+fn sample(count: usize) -> (GridDatabase, Vec<EntryMeta>, DbMetadata) {
+    let spec = GridSpec::zhang2011();
+    let mut grids = GridDatabase::new(spec.clone());
+    let mut entries = Vec::new();
+    for (i, (p, label)) in database_pyramids(&spec, &Gripper::pr2(), count, 3)
+        .into_iter()
+        .enumerate()
+    {
+        grids.push(&p, label).expect("push");
+        entries.push(EntryMeta {
+            object: (i % 2) as u32,
+            stable_pose: (i % 3) as u32,
+            position: [i as f32 * 0.01, 0.0, 0.1],
+            orientation: [0.0, 0.0, 0.0, 1.0],
+            quality: if label > 0.5 { 4.0 } else { 40.0 },
+        });
+    }
+    let mut meta = DbMetadata::new(spec, Gripper::pr2());
+    meta.sources = vec![
+        SourceMesh {
+            name: "a.stl".into(),
+            digest: "00".into(),
+            hash: "crc32".into(),
+        },
+        SourceMesh {
+            name: "b.stl".into(),
+            digest: "01".into(),
+            hash: "crc32".into(),
+        },
+    ];
+    (grids, entries, meta)
+}
+
+fn written(name: &str, count: usize) -> (PathBuf, GridDatabase, Vec<EntryMeta>) {
+    let (grids, entries, meta) = sample(count);
+    let path = dir().join(name);
+    graspmatch_db::write(&path, &grids, &entries, &meta).expect("write");
+    (path, grids, entries)
+}
+
+#[test]
+fn round_trip_matches_like_the_in_memory_database() {
+    let (path, grids, entries) = written("round.gmdb", 40);
+    let db = Database::open(&path).expect("open");
+    assert_eq!(db.len(), 40);
+    assert_eq!(db.metadata().entries, 40);
+    assert_eq!(db.metadata().sources.len(), 2);
+    assert_eq!(db.entry(7), Some(entries[7]));
+    assert_eq!(db.entry(40), None);
+    assert_eq!(db.verify_grids().expect("verify"), 40);
+    let view = db.view().expect("view");
+    assert_eq!(view.labels(), grids.labels());
+    for level in 0..4 {
+        assert_eq!(view.level_words(level), grids.level_words(level));
+    }
+    let q = grids.view().pyramid(5).expect("entry");
+    let a = Matcher::new(view, MatchConfig::zhang2011(), &Gripper::pr2())
+        .expect("matcher")
+        .evaluate(&q)
+        .expect("eval");
+    let b = Matcher::new(grids.view(), MatchConfig::zhang2011(), &Gripper::pr2())
+        .expect("matcher")
+        .evaluate(&q)
+        .expect("eval");
+    assert_eq!(a, b);
+    // No temporary file is left beside it.
+    let leftovers = std::fs::read_dir(dir())
+        .expect("dir")
+        .filter(|e| {
+            e.as_ref().is_ok_and(|e| {
+                e.file_name()
+                    .to_string_lossy()
+                    .starts_with(".round.gmdb.tmp-")
+            })
+        })
+        .count();
+    assert_eq!(leftovers, 0);
+}
+
+#[test]
+fn same_inputs_give_byte_identical_files() {
+    let (a, _, _) = written("same-a.gmdb", 10);
+    let (b, _, _) = written("same-b.gmdb", 10);
+    assert_eq!(
+        std::fs::read(a).expect("read"),
+        std::fs::read(b).expect("read")
+    );
+}
+
+fn refused(bytes: &[u8], name: &str) -> DbError {
+    let path = dir().join(name);
+    std::fs::write(&path, bytes).expect("write");
+    let err = Database::open(&path).expect_err("must be refused");
+    assert!(err.to_string().contains(name), "{err}");
+    assert_eq!(err.to_string().lines().count(), 1);
+    err
+}
+
+#[test]
+fn bad_files_are_refused_with_the_reason() {
+    let (path, _, _) = written("good.gmdb", 6);
+    let good = std::fs::read(&path).expect("read");
+
+    assert!(matches!(
+        refused(b"", "empty.gmdb"),
+        DbError::Truncated { .. }
+    ));
+    assert!(matches!(
+        refused(b"solid cube\nfacet", "foreign.gmdb"),
+        DbError::Foreign { .. }
+    ));
+    assert!(matches!(
+        refused(&good[..40], "short-header.gmdb"),
+        DbError::Truncated { .. }
+    ));
+    assert!(matches!(
+        refused(&good[..good.len() - 100], "truncated.gmdb"),
+        DbError::Truncated { .. }
+    ));
+
+    let mut newer = good.clone();
+    newer[8] = 9;
+    assert!(matches!(
+        refused(&newer, "newer.gmdb"),
+        DbError::NewerVersion { found: 9, .. }
+    ));
+
+    // A flipped bit anywhere in the grids, labels or metadata fails a checksum.
+    for at in [good.len() - 10, good.len() / 2, 400] {
+        let mut bad = good.clone();
+        bad[at] ^= 0x10;
+        assert!(
+            matches!(refused(&bad, "flipped.gmdb"), DbError::Corrupt { .. }),
+            "byte {at}"
+        );
+    }
+    let mut longer = good.clone();
+    longer.extend_from_slice(&[0; 64]);
+    assert!(matches!(
+        refused(&longer, "longer.gmdb"),
+        DbError::Corrupt { .. }
+    ));
+}
+
+#[test]
+fn writer_checks_its_inputs() {
+    let (grids, entries, meta) = sample(3);
+    let path = dir().join("mismatch.gmdb");
+    assert!(graspmatch_db::write(&path, &grids, &entries[..2], &meta).is_err());
+    let mut other = meta.clone();
+    other.spec = GridSpec::new(0.2, vec![40, 25, 10, 5]).expect("spec");
+    assert!(graspmatch_db::write(&path, &grids, &entries, &other).is_err());
+    assert!(!path.exists());
+    let missing = PathBuf::from("/nonexistent-dir/x.gmdb");
+    let err = graspmatch_db::write(&missing, &grids, &entries, &meta).expect_err("no such folder");
+    assert!(err.to_string().contains("/nonexistent-dir/x.gmdb"));
+}
