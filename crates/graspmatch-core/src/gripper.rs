@@ -101,17 +101,53 @@ impl Gripper {
         }
     }
 
+    /// The Franka Emika hand (Panda), approximately: 80 mm maximum opening (2 × 40 mm
+    /// stroke) and a 204 mm × 63 mm hand body from its public specifications; 50 mm of
+    /// usable finger depth (as VGN uses), 20 mm pads, 12 mm thick fingers. Exact numbers
+    /// for a given finger set belong in a TOML file.
+    pub fn franka() -> Self {
+        Self {
+            name: "franka".into(),
+            max_opening_m: 0.080,
+            finger_length_m: 0.050,
+            pad_height_m: 0.020,
+            finger_thickness_m: 0.012,
+            palm_depth_m: 0.060,
+            palm_width_m: 0.204,
+            palm_height_m: 0.063,
+        }
+    }
+
+    /// The Robotiq 2F-85, approximately: 85 mm stroke and 22 mm wide finger pads from its
+    /// public specifications, ~40 mm pad length, the 75 mm diameter body taken as a box
+    /// (its articulated fingers modelled at full opening). Exact numbers belong in a TOML
+    /// file.
+    pub fn robotiq_2f85() -> Self {
+        Self {
+            name: "robotiq-2f85".into(),
+            max_opening_m: 0.085,
+            finger_length_m: 0.040,
+            pad_height_m: 0.022,
+            finger_thickness_m: 0.014,
+            palm_depth_m: 0.060,
+            palm_width_m: 0.149,
+            palm_height_m: 0.075,
+        }
+    }
+
     /// The preset named `name`, if there is one.
     pub fn preset(name: &str) -> Option<Self> {
         match name {
             "pr2" => Some(Self::pr2()),
+            "franka" => Some(Self::franka()),
+            "robotiq-2f85" => Some(Self::robotiq_2f85()),
             _ => None,
         }
     }
 
     /// Names of the built-in presets.
     pub fn preset_names() -> &'static [&'static str] {
-        &["pr2"]
+        &["pr2", "franka", "robotiq-2f85"]
     }
 
     /// Checks that every dimension is finite and positive, and that the palm is at least as

@@ -30,12 +30,14 @@
 
 mod error;
 mod format;
+mod merge;
 mod meta;
 mod reader;
 mod writer;
 
 pub use error::DbError;
 pub use format::{FORMAT_VERSION, MAGIC};
+pub use merge::merge;
 pub use meta::{DbMetadata, EntryMeta, SourceMesh};
 pub use reader::Database;
 pub use writer::write;

@@ -8,8 +8,8 @@
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use graspmatch_core::synth::{database_pyramids, query_pyramids};
-use graspmatch_core::{GridDatabase, Gripper, MatchMode, Matcher, Status, reference};
+use graspmatch_core::synth::{database_pyramids, hide_interior, query_pyramids, single_view};
+use graspmatch_core::{GridDatabase, Gripper, MatchMode, Matcher, Pyramid, Status, reference};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -19,6 +19,7 @@ use crate::progress;
 /// The figures `bench match --json` prints.
 #[derive(Debug, Serialize)]
 struct MatchFigures {
+    source: String,
     db_grids: usize,
     threads: usize,
     kernel: &'static str,
@@ -41,6 +42,54 @@ fn pool(threads: usize) -> anyhow::Result<rayon::ThreadPool> {
         .num_threads(threads)
         .build()
         .context("cannot start worker threads")
+}
+
+/// Where the benchmark's database lives.
+enum Holder {
+    Synthetic(GridDatabase),
+    File(Box<graspmatch_db::Database>),
+}
+
+/// `count` synthetic database grids (see `graspmatch_core::synth`), with a progress bar.
+fn synthetic_db(
+    spec: &graspmatch_core::GridSpec,
+    count: usize,
+    seed: u64,
+) -> anyhow::Result<GridDatabase> {
+    let pb = progress::bar(count as u64, "database grids");
+    let mut db = GridDatabase::new(spec.clone());
+    let chunk = 512;
+    for start in (0..count).step_by(chunk) {
+        let n = chunk.min(count - start);
+        for (p, label) in
+            database_pyramids(spec, &Gripper::pr2(), n, seed.wrapping_add(start as u64))
+        {
+            db.push(&p, label)?;
+        }
+        pb.inc(n as u64);
+    }
+    pb.finish_and_clear();
+    Ok(db)
+}
+
+/// Queries made from a database's own entries, spread over it: a third as stored, a third
+/// with hidden interiors, a third seen from one side.
+fn queries_from_entries(
+    view: &graspmatch_core::DatabaseView<'_>,
+    count: usize,
+) -> anyhow::Result<Vec<Pyramid>> {
+    (0..count)
+        .into_par_iter()
+        .map(|i| {
+            let p = view.pyramid((i * 7919) % view.len())?;
+            let g = match i % 3 {
+                0 => p.finest().clone(),
+                1 => hide_interior(p.finest()),
+                _ => single_view(p.finest(), (i / 3) % 3, i % 2 == 0),
+            };
+            Ok(Pyramid::from_finest(view.spec(), g)?)
+        })
+        .collect()
 }
 
 /// Reads 1 GiB of memory on `threads` threads; best of three, bytes per second.
@@ -72,30 +121,39 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
         .unwrap_or_else(rayon::current_num_threads)
         .max(1);
     let spec = config.spec()?;
-    let gripper = Gripper::pr2();
-
-    let pb = progress::bar(args.db_grids as u64, "database grids");
-    let mut db = GridDatabase::new(spec.clone());
-    let chunk = 512;
-    for start in (0..args.db_grids).step_by(chunk) {
-        let n = chunk.min(args.db_grids - start);
-        let batch = database_pyramids(&spec, &gripper, n, args.seed.wrapping_add(start as u64));
-        for (p, label) in &batch {
-            db.push(p, *label)?;
-        }
-        pb.inc(n as u64);
-    }
-    pb.finish_and_clear();
-    let good = db.labels().iter().filter(|&&q| q > 0.5).count();
-    tracing::info!(grids = db.len(), good, "synthetic database ready");
-
     let max_q = args
         .queries
         .max(args.exhaustive_queries)
         .max(args.reference_queries);
-    let queries = query_pyramids(&spec, &gripper, max_q, args.seed ^ 0xA5A5_5A5A);
-    let view = db.view();
+    let holder = match &args.db {
+        Some(path) => Holder::File(Box::new(graspmatch_db::Database::open(path)?)),
+        None => Holder::Synthetic(synthetic_db(&spec, args.db_grids, args.seed)?),
+    };
+    let (view, gripper, queries) = match &holder {
+        Holder::Synthetic(db) => (
+            db.view(),
+            Gripper::pr2(),
+            query_pyramids(&spec, &Gripper::pr2(), max_q, args.seed ^ 0xA5A5_5A5A),
+        ),
+        Holder::File(db) => {
+            let view = db.view()?;
+            if view.spec() != &spec {
+                bail!(
+                    "{}: built for a {} m grid at {:?} cells; the matching parameters ask for {} m at {:?}",
+                    db.path().display(),
+                    view.spec().side_m(),
+                    view.spec().levels(),
+                    spec.side_m(),
+                    spec.levels()
+                );
+            }
+            let queries = queries_from_entries(&view, max_q)?;
+            (view, db.metadata().gripper.clone(), queries)
+        }
+    };
+    let good = view.labels().iter().filter(|&&q| q > 0.5).count();
     let matcher = Matcher::new(view.clone(), config.clone(), &gripper)?;
+    let db_len = view.len();
 
     let one = pool(1)?;
     let all = pool(threads)?;
@@ -118,7 +176,7 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
     let ex_s = t.elapsed().as_secs_f64();
     let grid_bytes = view.grid_bytes_per_entry() as f64;
     let exhaustive_qps = eq.len() as f64 / ex_s;
-    let exhaustive_bps = exhaustive_qps * grid_bytes * db.len() as f64;
+    let exhaustive_bps = exhaustive_qps * grid_bytes * db_len as f64;
 
     // The plain reference matcher, on one thread, checked against the fast one.
     let rq = &queries[..args.reference_queries.max(1)];
@@ -146,7 +204,11 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
         .count();
     let neighbours: usize = single.iter().map(|e| e.neighbours.len()).sum();
     let figures = MatchFigures {
-        db_grids: db.len(),
+        source: match &args.db {
+            Some(p) => p.display().to_string(),
+            None => "synthetic solid-shape grids".into(),
+        },
+        db_grids: db_len,
         threads,
         kernel: matcher.kernel().name(),
         queries: qs.len(),
@@ -158,7 +220,7 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
         exhaustive_bytes_per_s: exhaustive_bps,
         memory_read_bytes_per_s: mem_bps,
         exhaustive_vs_memory: exhaustive_bps / mem_bps,
-        bytes_per_entry: (grid_bytes * db.len() as f64 + 4.0 * db.len() as f64) / db.len() as f64,
+        bytes_per_entry: grid_bytes + 4.0,
         matched_fraction: matched as f64 / qs.len() as f64,
         mean_neighbours: neighbours as f64 / qs.len() as f64,
     };
@@ -172,7 +234,7 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
 
 fn print_table(f: &MatchFigures, good: usize) {
     let gb = |x: f64| x / 1e9;
-    println!("graspmatch bench match — synthetic solid-shape grids, paper's schedule");
+    println!("graspmatch bench match — {}, paper's schedule", f.source);
     println!(
         "  database             {} grids ({} good), {:.0} bytes/entry",
         f.db_grids, good, f.bytes_per_entry

@@ -26,6 +26,81 @@ pub enum Command {
     Bench(BenchCommand),
     /// Print matching parameters (a preset, or a TOML file after validation) as TOML.
     Params(ParamsArgs),
+    /// Build a feature database from object meshes (OBJ, STL, PLY; a folder means every
+    /// mesh in it).
+    BuildDb(BuildDbArgs),
+    /// Inspect, check or merge database files.
+    #[command(subcommand)]
+    Db(DbCommand),
+}
+
+/// Arguments of `graspmatch build-db`.
+#[derive(Debug, Args)]
+pub struct BuildDbArgs {
+    /// Mesh files or folders of them.
+    #[arg(long, required = true, num_args = 1..)]
+    pub objects: Vec<PathBuf>,
+    /// The database file to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Gripper: a preset (pr2, franka, robotiq-2f85) or a TOML/JSON file.
+    #[arg(long, default_value = "pr2")]
+    pub gripper: String,
+    /// Seed of every random choice: the same inputs and seed give a byte-identical file.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Factor from the mesh files' units to metres (0.001 for millimetres).
+    #[arg(long, default_value_t = 1.0)]
+    pub scale: f32,
+    /// Free-floating objects, no support plane (as in the paper).
+    #[arg(long)]
+    pub no_support_plane: bool,
+    /// Good grasps kept per object (default 67).
+    #[arg(long)]
+    pub good: Option<usize>,
+    /// Bad grasps kept per object, spread over the bad range (default 90).
+    #[arg(long)]
+    pub bad: Option<usize>,
+    /// Colliding grasps kept per object (default 10).
+    #[arg(long)]
+    pub colliding: Option<usize>,
+    /// Candidates evaluated per object at most (default 4000).
+    #[arg(long)]
+    pub max_candidates: Option<usize>,
+    /// A TOML file of dataset parameters (sampling, quality metric, quotas).
+    #[arg(long, value_name = "TOML")]
+    pub dataset: Option<PathBuf>,
+    /// Grid spec (and matching parameters recorded with it).
+    #[command(flatten)]
+    pub source: ParamsSource,
+}
+
+/// `graspmatch db ...`.
+#[derive(Debug, Subcommand)]
+pub enum DbCommand {
+    /// Print a summary: counts, grid, gripper, and good/bad/colliding grasps per object.
+    Info {
+        /// The database file.
+        db: PathBuf,
+    },
+    /// Check every checksum and every grid.
+    Verify {
+        /// The database file.
+        db: PathBuf,
+    },
+    /// Merge databases with the same grid, gripper and labels into one.
+    Merge(DbMergeArgs),
+}
+
+/// Arguments of `graspmatch db merge`.
+#[derive(Debug, Args)]
+pub struct DbMergeArgs {
+    /// The databases to merge, in order.
+    #[arg(required = true, num_args = 1..)]
+    pub inputs: Vec<PathBuf>,
+    /// The merged database to write.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// Benchmarks.
@@ -57,6 +132,10 @@ pub struct ParamsArgs {
 /// Arguments of `graspmatch bench match`.
 #[derive(Debug, Args)]
 pub struct BenchMatchArgs {
+    /// A database file to match against (queries are made from its entries); without it,
+    /// a synthetic database of --db-grids grids.
+    #[arg(long)]
+    pub db: Option<PathBuf>,
     /// Number of synthetic database grids (the paper's database had 13,225).
     #[arg(long, default_value_t = 13_225)]
     pub db_grids: usize,

@@ -3,7 +3,10 @@
 //! line, and the process exits with status 2.
 
 mod bench;
+mod build_db;
 mod cli;
+mod db_cmd;
+mod gripper_arg;
 mod params;
 mod progress;
 
@@ -17,11 +20,27 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
-            let chain: Vec<String> = err.chain().map(|e| e.to_string()).collect();
-            eprintln!("graspmatch: error: {}", chain.join(": ").replace('\n', " "));
+            eprintln!("graspmatch: error: {}", one_line(&err));
             ExitCode::from(2)
         }
     }
+}
+
+/// The error chain on one line, each cause once (library errors often already include
+/// their source's text).
+fn one_line(err: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in err.chain() {
+        let text = cause.to_string().replace('\n', " ");
+        if line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line
 }
 
 fn init_logging(verbose: u8) {
@@ -44,5 +63,7 @@ fn run(cli: cli::Cli) -> anyhow::Result<()> {
     match cli.command {
         cli::Command::Bench(cli::BenchCommand::Match(args)) => bench::run(args),
         cli::Command::Params(args) => params::print(args),
+        cli::Command::BuildDb(args) => build_db::run(args),
+        cli::Command::Db(cmd) => db_cmd::run(cmd),
     }
 }

@@ -1,0 +1,83 @@
+//! Merging databases built in pieces.
+
+use std::path::Path;
+
+use graspmatch_core::GridDatabase;
+
+use crate::error::DbError;
+use crate::meta::{DbMetadata, EntryMeta};
+use crate::reader::Database;
+use crate::writer::write;
+
+/// Writes to `out` the concatenation of `inputs`, in order. They must share the grid spec,
+/// the gripper and the label kind; source meshes listed by several inputs with the same
+/// digest are listed once, and entries point at the merged list.
+pub fn merge(inputs: &[Database], out: &Path) -> Result<(), DbError> {
+    let Some(first) = inputs.first() else {
+        return Err(DbError::Corrupt {
+            path: out.to_path_buf(),
+            what: "nothing to merge".into(),
+        });
+    };
+    let base = first.metadata();
+    let mut meta = DbMetadata {
+        sources: Vec::new(),
+        build: serde_json::Value::Array(Vec::new()),
+        ..base.clone()
+    };
+    let mut grids = GridDatabase::new(base.spec.clone());
+    let mut entries: Vec<EntryMeta> = Vec::new();
+    for db in inputs {
+        let m = db.metadata();
+        let incompatible = |what: &str| DbError::Corrupt {
+            path: db.path().to_path_buf(),
+            what: format!(
+                "cannot merge with {}: different {what}",
+                first.path().display()
+            ),
+        };
+        if m.spec != base.spec {
+            return Err(incompatible("grid spec"));
+        }
+        if m.gripper != base.gripper {
+            return Err(incompatible("gripper"));
+        }
+        if m.label_kind != base.label_kind {
+            return Err(incompatible("label kind"));
+        }
+        let remap: Vec<u32> = m
+            .sources
+            .iter()
+            .map(|s| match meta.sources.iter().position(|t| t == s) {
+                Some(i) => i as u32,
+                None => {
+                    meta.sources.push(s.clone());
+                    (meta.sources.len() - 1) as u32
+                }
+            })
+            .collect();
+        if let serde_json::Value::Array(a) = &mut meta.build {
+            a.push(m.build.clone());
+        }
+        let view = db.view()?;
+        for e in 0..db.len() {
+            let pyramid = view.pyramid(e).map_err(|source| DbError::Core {
+                path: db.path().to_path_buf(),
+                source,
+            })?;
+            grids
+                .push(&pyramid, view.label(e))
+                .map_err(|source| DbError::Core {
+                    path: db.path().to_path_buf(),
+                    source,
+                })?;
+            let mut rec = db.entry(e).unwrap_or_default();
+            rec.object = remap
+                .get(rec.object as usize)
+                .copied()
+                .unwrap_or(rec.object);
+            entries.push(rec);
+        }
+    }
+    write(out, &grids, &entries, &meta)
+}

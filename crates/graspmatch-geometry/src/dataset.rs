@@ -1,0 +1,256 @@
+//! Building the database entries of one object: stable poses, grasps in the paper's mix of
+//! good, bad (spread over the bad range) and colliding, their quality, and their
+//! perfect-information grids.
+
+use std::time::{Duration, Instant};
+
+use glam::Vec3;
+use graspmatch_core::{GridSpec, Gripper, Pyramid};
+use parry3d::math::Pose;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::GeometryError;
+use crate::mesh::Mesh;
+use crate::quality::{Quality, QualityParams, evaluate};
+use crate::sampling::{SamplingParams, antipodal, perturb};
+use crate::scene::Scene;
+use crate::stable::stable_poses;
+use crate::voxelize::{Surroundings, perfect_grid};
+
+/// How many grasps of each kind an object contributes, and how they are found.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DatasetParams {
+    /// Good grasps kept per object (energy 0 to 10), at most.
+    pub good_per_object: usize,
+    /// Bad grasps kept per object, spread evenly over energy bins between 10 and 100.
+    pub bad_per_object: usize,
+    /// Number of equal-width energy bins the bad grasps are spread over.
+    pub bad_bins: usize,
+    /// Colliding grasps kept per object (energy −1).
+    pub colliding_per_object: usize,
+    /// Candidates evaluated (quality computed) per object before giving up on unfilled
+    /// quotas; at most 20 times as many draws are made in all (most draws on a large object
+    /// find no antipodal pair the gripper spans).
+    pub max_candidates: usize,
+    /// Rest the object on a support plane in its stable poses (`false`: free-floating, as
+    /// in the paper).
+    pub support_plane: bool,
+    /// Most stable poses used per object.
+    pub max_stable_poses: usize,
+    /// Least probability of a stable pose to use it (the most probable is always used).
+    pub min_pose_probability: f32,
+    /// Candidate sampling.
+    pub sampling: SamplingParams,
+    /// The quality metric.
+    pub quality: QualityParams,
+}
+
+impl Default for DatasetParams {
+    fn default() -> Self {
+        Self {
+            good_per_object: 67,
+            bad_per_object: 90,
+            bad_bins: 9,
+            colliding_per_object: 10,
+            max_candidates: 4000,
+            support_plane: true,
+            max_stable_poses: 3,
+            min_pose_probability: 0.05,
+            sampling: SamplingParams::default(),
+            quality: QualityParams::default(),
+        }
+    }
+}
+
+/// One database grasp of an object.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspSample {
+    /// Index of the stable pose (0 when free-floating).
+    pub stable_pose: u32,
+    /// The gripper pose in the object's own frame.
+    pub object_from_gripper: Pose,
+    /// Its quality.
+    pub quality: Quality,
+    /// Its perfect-information pyramid.
+    pub pyramid: Pyramid,
+}
+
+/// Where the time of one object's build went.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Timings {
+    /// Stable poses and scene set-up.
+    pub setup: Duration,
+    /// Candidate sampling and collision checks.
+    pub sampling: Duration,
+    /// Quality evaluation.
+    pub quality: Duration,
+    /// Voxelisation and pyramids.
+    pub voxelisation: Duration,
+}
+
+impl std::ops::AddAssign for Timings {
+    fn add_assign(&mut self, o: Self) {
+        self.setup += o.setup;
+        self.sampling += o.sampling;
+        self.quality += o.quality;
+        self.voxelisation += o.voxelisation;
+    }
+}
+
+/// The result of one object's build.
+#[derive(Debug, Clone)]
+pub struct ObjectDataset {
+    /// The kept grasps: good first, then bad by energy bin, then colliding.
+    pub samples: Vec<GraspSample>,
+    /// Probabilities of the stable poses used.
+    pub pose_probabilities: Vec<f32>,
+    /// Candidates evaluated.
+    pub candidates: usize,
+    /// Where the time went.
+    pub timings: Timings,
+}
+
+/// Builds the grasps and grids of `mesh` (in its own frame, metres). Deterministic for a
+/// given `seed`.
+pub fn build_object(
+    mesh: &Mesh,
+    gripper: &Gripper,
+    spec: &GridSpec,
+    params: &DatasetParams,
+    seed: u64,
+) -> Result<ObjectDataset, GeometryError> {
+    let mut timings = Timings::default();
+    let t0 = Instant::now();
+    let poses: Vec<(Pose, f32)> = if params.support_plane {
+        stable_poses(mesh, params.max_stable_poses, params.min_pose_probability)?
+            .into_iter()
+            .map(|p| (p.table_from_object, p.probability))
+            .collect()
+    } else {
+        vec![(Pose::identity(), 1.0)]
+    };
+    let plane_z = params.support_plane.then_some(0.0);
+    let scenes = poses
+        .iter()
+        .map(|(pose, _)| {
+            let placed = mesh.transformed(|v| pose.transform_point(v));
+            let areas = placed.area_table();
+            Scene::new(placed, plane_z).map(|s| (s, areas))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    timings.setup = t0.elapsed();
+
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let bins = params.bad_bins.max(1);
+    let per_bin = params.bad_per_object.div_ceil(bins);
+    let mut good: Vec<(u32, Pose, Quality)> = Vec::new();
+    let mut bad: Vec<Vec<(u32, Pose, Quality)>> = vec![Vec::new(); bins];
+    let mut colliding: Vec<(u32, Pose, Quality)> = Vec::new();
+    let mut spare_bad: Vec<(u32, Pose, Quality)> = Vec::new();
+    let mut last_antipodal: Vec<Option<Pose>> = vec![None; scenes.len()];
+    let mut candidates = 0;
+    let mut draws = 0;
+    let full = |good: &Vec<_>, bad: &Vec<Vec<_>>, col: &Vec<_>| {
+        good.len() >= params.good_per_object
+            && bad.iter().all(|b: &Vec<_>| b.len() >= per_bin)
+            && col.len() >= params.colliding_per_object
+    };
+    while candidates < params.max_candidates
+        && draws < 20 * params.max_candidates
+        && !full(&good, &bad, &colliding)
+    {
+        draws += 1;
+        let u: f32 = rng.random();
+        let mut acc = 0.0;
+        let pi = poses
+            .iter()
+            .position(|(_, p)| {
+                acc += p;
+                u < acc
+            })
+            .unwrap_or(poses.len() - 1);
+        let (scene, areas) = &scenes[pi];
+        let t = Instant::now();
+        // Mostly antipodal draws; a share of perturbed ones for the bad range.
+        let want_good = good.len() < params.good_per_object;
+        let pose = match (
+            rng.random_bool(if want_good { 0.7 } else { 0.3 }),
+            last_antipodal[pi],
+        ) {
+            (false, Some(base)) => Some(perturb(&base, &params.sampling, &mut rng)),
+            _ => antipodal(
+                scene.mesh(),
+                areas,
+                scene,
+                gripper,
+                &params.sampling,
+                &mut rng,
+            ),
+        };
+        timings.sampling += t.elapsed();
+        let Some(pose) = pose else { continue };
+        if plane_z.is_some()
+            && pose.transform_vector(Vec3::X).z > params.sampling.max_upward_approach
+        {
+            continue;
+        }
+        candidates += 1;
+        let t = Instant::now();
+        let q = evaluate(scene, gripper, &pose, &params.quality);
+        timings.quality += t.elapsed();
+        let item = (pi as u32, pose, q);
+        if q.energy < 0.0 {
+            if colliding.len() < params.colliding_per_object {
+                colliding.push(item);
+            }
+        } else if q.is_good() {
+            last_antipodal[pi] = Some(pose);
+            if good.len() < params.good_per_object {
+                good.push(item);
+            }
+        } else {
+            let max = params.quality.max_energy;
+            let b = (((q.energy - 10.0) / (max - 10.0) * bins as f32) as usize).min(bins - 1);
+            if bad[b].len() < per_bin {
+                bad[b].push(item);
+            } else if spare_bad.len() < params.bad_per_object {
+                spare_bad.push(item);
+            }
+        }
+    }
+    // Bins the object cannot fill are topped up from the others, up to the total.
+    let mut bad_kept: Vec<_> = bad.into_iter().flatten().collect();
+    bad_kept.sort_by(|a, b| a.2.energy.total_cmp(&b.2.energy));
+    bad_kept.truncate(params.bad_per_object);
+    let missing = params.bad_per_object - bad_kept.len();
+    bad_kept.extend(spare_bad.into_iter().take(missing));
+
+    let t = Instant::now();
+    let kept: Vec<(u32, Pose, Quality)> =
+        good.into_iter().chain(bad_kept).chain(colliding).collect();
+    let samples = kept
+        .into_iter()
+        .map(|(pi, pose, quality)| {
+            let (scene, _) = &scenes[pi as usize];
+            let grid = perfect_grid(scene.mesh(), &pose, spec, Surroundings { plane_z });
+            let pyramid = Pyramid::from_finest(spec, grid)
+                .map_err(|e| GeometryError::InvalidMesh(e.to_string()))?;
+            Ok(GraspSample {
+                stable_pose: pi,
+                object_from_gripper: poses[pi as usize].0.inverse() * pose,
+                quality,
+                pyramid,
+            })
+        })
+        .collect::<Result<Vec<_>, GeometryError>>()?;
+    timings.voxelisation = t.elapsed();
+    Ok(ObjectDataset {
+        samples,
+        pose_probabilities: poses.iter().map(|p| p.1).collect(),
+        candidates,
+        timings,
+    })
+}

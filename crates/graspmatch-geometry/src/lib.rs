@@ -1,0 +1,18 @@
+//! # graspmatch-geometry
+//!
+//! Geometry and simulation for building graspmatch databases: meshes, their stable resting
+//! poses, the gripper's collision model, antipodal grasp sampling, the grasp quality
+//! metric, and perfect-information voxel grids.
+
+pub mod dataset;
+pub mod error;
+pub mod mesh;
+pub mod quality;
+pub mod sampling;
+pub mod scene;
+pub mod stable;
+pub mod voxelize;
+
+pub use error::GeometryError;
+pub use mesh::{MassProperties, Mesh};
+pub use parry3d::math::Pose;

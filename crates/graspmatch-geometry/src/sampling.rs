@@ -1,0 +1,128 @@
+//! Grasp candidates: antipodal sampling on the surface, and perturbations of them.
+//!
+//! An antipodal candidate starts at a surface point drawn uniformly by area; the closing
+//! axis is the inward normal tilted at random inside the friction cone; the ray along it
+//! must leave the object through a surface whose normal is also inside the cone, no wider
+//! apart than the gripper opens. The grasp centre is the midpoint, the approach direction
+//! is drawn around the closing axis, and the gripper is shifted along the approach axis by
+//! a random depth. Perturbed candidates (a few centimetres, tens of degrees off) supply the
+//! mediocre, bad and colliding grasps the database also needs.
+
+use glam::{Mat3, Quat, Vec3};
+use graspmatch_core::Gripper;
+use parry3d::math::Pose;
+use rand::{Rng, RngExt};
+use serde::{Deserialize, Serialize};
+
+use crate::mesh::Mesh;
+use crate::scene::Scene;
+
+/// Parameters of candidate sampling.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SamplingParams {
+    /// Friction coefficient defining the cone the closing axis and both normals must lie in.
+    pub friction: f32,
+    /// Largest shift of the gripper along its approach axis from the contact midpoint,
+    /// either way, metres.
+    pub max_depth_offset_m: f32,
+    /// Reject approach directions whose upward component exceeds this (the gripper would
+    /// come from under the table); only with a support plane.
+    pub max_upward_approach: f32,
+    /// Approach directions tried around the closing axis of an antipodal pair.
+    pub approach_tries: usize,
+    /// Share of antipodal draws that keep the first collision-free approach (the others
+    /// keep the first approach tried).
+    pub free_approach_share: f64,
+    /// Largest translation of a perturbed candidate, metres.
+    pub perturb_translation_m: f32,
+    /// Largest rotation of a perturbed candidate, radians.
+    pub perturb_rotation_rad: f32,
+}
+
+impl Default for SamplingParams {
+    fn default() -> Self {
+        Self {
+            friction: 0.5,
+            max_depth_offset_m: 0.015,
+            max_upward_approach: 0.2,
+            approach_tries: 12,
+            free_approach_share: 0.8,
+            perturb_translation_m: 0.025,
+            perturb_rotation_rad: 0.6,
+        }
+    }
+}
+
+/// The gripper pose with approach `x`, closing axis `y` (both unit, orthogonal) at `centre`.
+pub fn gripper_pose(centre: Vec3, x: Vec3, y: Vec3) -> Pose {
+    let z = x.cross(y);
+    Pose::from_parts(
+        centre,
+        Quat::from_mat3(&Mat3::from_cols(x, y, z)).normalize(),
+    )
+}
+
+/// A unit vector within `angle` of unit `axis`, uniform over the cap.
+fn in_cone(axis: Vec3, angle: f32, rng: &mut impl Rng) -> Vec3 {
+    let cos_max = angle.cos();
+    let c: f32 = rng.random_range(cos_max..=1.0);
+    let s = (1.0 - c * c).max(0.0).sqrt();
+    let phi: f32 = rng.random_range(0.0..std::f32::consts::TAU);
+    let (u, v) = axis.any_orthonormal_pair();
+    (axis * c + (u * phi.cos() + v * phi.sin()) * s).normalize()
+}
+
+/// One antipodal candidate, or `None` when this draw finds no antipodal pair.
+pub fn antipodal(
+    mesh: &Mesh,
+    areas: &[f32],
+    scene: &Scene,
+    gripper: &Gripper,
+    params: &SamplingParams,
+    rng: &mut impl Rng,
+) -> Option<Pose> {
+    let cone = params.friction.atan();
+    let (p1, n1) = mesh.sample_surface(areas, rng);
+    if n1 == Vec3::ZERO {
+        return None;
+    }
+    let y = in_cone(-n1, cone, rng);
+    let hit = scene.cast(p1 + y * 1e-5, y, gripper.max_opening_m)?;
+    if hit.normal.angle_between(y) > cone || hit.distance_m > gripper.max_opening_m - 0.002 {
+        return None;
+    }
+    let centre = 0.5 * (p1 + hit.point);
+    let (u, v) = y.any_orthonormal_pair();
+    // Usually keep the first approach whose open gripper is free (as a planner would);
+    // sometimes the first one at all, so colliding grasps are found too.
+    let want_free = rng.random_bool(params.free_approach_share);
+    let mut first = None;
+    for _ in 0..params.approach_tries.max(1) {
+        let phi: f32 = rng.random_range(0.0..std::f32::consts::TAU);
+        let x = u * phi.cos() + v * phi.sin();
+        if scene.plane_z().is_some() && x.z > params.max_upward_approach {
+            continue;
+        }
+        let depth: f32 = rng.random_range(-params.max_depth_offset_m..=params.max_depth_offset_m);
+        let pose = gripper_pose(centre + x * depth, x, y);
+        if !want_free || !scene.gripper_collides(gripper, &pose) {
+            return Some(pose);
+        }
+        first.get_or_insert(pose);
+    }
+    first
+}
+
+/// `pose` moved by up to the configured translation and rotated by up to the configured
+/// angle about a random axis through the grasp centre.
+pub fn perturb(pose: &Pose, params: &SamplingParams, rng: &mut impl Rng) -> Pose {
+    let axis = in_cone(Vec3::Z, std::f32::consts::PI, rng);
+    let angle: f32 = rng.random_range(0.0..=params.perturb_rotation_rad);
+    let shift = in_cone(Vec3::Z, std::f32::consts::PI, rng)
+        * rng.random_range(0.0..=params.perturb_translation_m);
+    Pose::from_parts(
+        pose.translation + shift,
+        (Quat::from_axis_angle(axis, angle) * pose.rotation).normalize(),
+    )
+}

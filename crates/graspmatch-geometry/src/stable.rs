@@ -1,0 +1,150 @@
+//! Stable resting poses of an object on a horizontal plane.
+//!
+//! The object rests on a face of its convex hull. A hull face is a candidate when the
+//! centre of mass projects inside it (otherwise the object tips off it). Its probability is
+//! the quasi-static estimate: the fraction of directions from the centre of mass whose ray
+//! leaves the hull through that face (the face's solid angle seen from the centre of mass),
+//! with the share of the unstable faces handed to the stable ones in proportion. Directions
+//! are a fixed Fibonacci sphere, so the result is deterministic.
+
+use glam::{Quat, Vec3};
+use parry3d::math::Pose;
+
+use crate::error::GeometryError;
+use crate::mesh::Mesh;
+
+/// Directions sampled on the sphere for the probabilities.
+const DIRECTIONS: usize = 4096;
+/// Hull triangles whose normals differ by less than this (radians) and whose planes are
+/// within [`PLANE_MERGE_M`] of each other form one face.
+const NORMAL_MERGE_RAD: f32 = 0.02;
+/// See [`NORMAL_MERGE_RAD`].
+const PLANE_MERGE_M: f32 = 1e-3;
+
+/// A way the object rests on the table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StablePose {
+    /// The object's pose in the table frame: the table is `z = 0`, the object above it,
+    /// its centre of mass above the origin.
+    pub table_from_object: Pose,
+    /// Estimated probability of landing in this pose, in (0, 1].
+    pub probability: f32,
+}
+
+struct Face {
+    normal: Vec3,
+    offset: f32,
+    triangles: Vec<[Vec3; 3]>,
+}
+
+/// The most probable resting poses of `mesh`, most probable first: at most `max_poses`,
+/// each with probability at least `min_probability` (the most probable is always kept).
+pub fn stable_poses(
+    mesh: &Mesh,
+    max_poses: usize,
+    min_probability: f32,
+) -> Result<Vec<StablePose>, GeometryError> {
+    let com = mesh.mass_properties().centre_of_mass;
+    let (points, tris) = parry3d::transformation::try_convex_hull(&mesh.vertices)
+        .map_err(|e| GeometryError::InvalidMesh(format!("no convex hull: {e:?}")))?;
+    let mut faces: Vec<Face> = Vec::new();
+    for t in &tris {
+        let [a, b, c] = t.map(|i| points[i as usize]);
+        let n = (b - a).cross(c - a);
+        if n.length_squared() == 0.0 {
+            continue;
+        }
+        let n = n.normalize();
+        let d = n.dot(a);
+        match faces.iter_mut().find(|f| {
+            f.normal.angle_between(n) < NORMAL_MERGE_RAD && (f.offset - d).abs() < PLANE_MERGE_M
+        }) {
+            Some(f) => f.triangles.push([a, b, c]),
+            None => faces.push(Face {
+                normal: n,
+                offset: d,
+                triangles: vec![[a, b, c]],
+            }),
+        }
+    }
+    if faces.is_empty() {
+        return Err(GeometryError::InvalidMesh(
+            "flat mesh: its convex hull has no face".into(),
+        ));
+    }
+    // Solid angle of each face from the centre of mass.
+    let mut hits = vec![0usize; faces.len()];
+    for k in 0..DIRECTIONS {
+        let d = fibonacci(k, DIRECTIONS);
+        let mut best = (f32::INFINITY, usize::MAX);
+        for (i, f) in faces.iter().enumerate() {
+            let nd = f.normal.dot(d);
+            if nd > 1e-6 {
+                let t = (f.offset - f.normal.dot(com)) / nd;
+                if t >= 0.0 && t < best.0 {
+                    best = (t, i);
+                }
+            }
+        }
+        if best.1 != usize::MAX {
+            hits[best.1] += 1;
+        }
+    }
+    let stable: Vec<usize> = (0..faces.len())
+        .filter(|&i| {
+            let f = &faces[i];
+            let p = com - (f.normal.dot(com) - f.offset) * f.normal;
+            f.triangles.iter().any(|t| in_triangle(p, t, f.normal))
+        })
+        .collect();
+    let total: usize = stable.iter().map(|&i| hits[i]).sum();
+    if total == 0 {
+        return Err(GeometryError::InvalidMesh(
+            "no stable resting face (centre of mass outside every hull face)".into(),
+        ));
+    }
+    let mut poses: Vec<StablePose> = stable
+        .iter()
+        .filter(|&&i| hits[i] > 0)
+        .map(|&i| StablePose {
+            table_from_object: resting_pose(mesh, com, faces[i].normal),
+            probability: hits[i] as f32 / total as f32,
+        })
+        .collect();
+    poses.sort_by(|a, b| b.probability.total_cmp(&a.probability));
+    let keep = poses
+        .iter()
+        .enumerate()
+        .take_while(|(k, p)| *k < max_poses.max(1) && (*k == 0 || p.probability >= min_probability))
+        .count();
+    poses.truncate(keep);
+    Ok(poses)
+}
+
+/// The pose that puts the face with outward normal `n` down on `z = 0`, centre of mass
+/// above the origin.
+fn resting_pose(mesh: &Mesh, com: Vec3, n: Vec3) -> Pose {
+    let rot = Quat::from_rotation_arc(n, Vec3::NEG_Z);
+    let min_z = mesh
+        .vertices
+        .iter()
+        .map(|&v| (rot * v).z)
+        .fold(f32::INFINITY, f32::min);
+    let c = rot * com;
+    Pose::from_parts(Vec3::new(-c.x, -c.y, -min_z), rot)
+}
+
+fn in_triangle(p: Vec3, t: &[Vec3; 3], n: Vec3) -> bool {
+    let s = |a: Vec3, b: Vec3| (b - a).cross(p - a).dot(n);
+    let (w0, w1, w2) = (s(t[0], t[1]), s(t[1], t[2]), s(t[2], t[0]));
+    (w0 >= 0.0 && w1 >= 0.0 && w2 >= 0.0) || (w0 <= 0.0 && w1 <= 0.0 && w2 <= 0.0)
+}
+
+/// Direction `k` of `n` spread evenly on the unit sphere.
+fn fibonacci(k: usize, n: usize) -> Vec3 {
+    let golden = std::f32::consts::PI * (3.0 - 5.0f32.sqrt());
+    let z = 1.0 - 2.0 * (k as f32 + 0.5) / n as f32;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = golden * k as f32;
+    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+}

@@ -1,0 +1,232 @@
+//! `graspmatch build-db`: object meshes to a feature database.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use graspmatch_core::GridDatabase;
+use graspmatch_db::{DbMetadata, EntryMeta, SourceMesh};
+use graspmatch_geometry::dataset::{DatasetParams, ObjectDataset, Timings, build_object};
+use graspmatch_geometry::{GeometryError, Mesh};
+use rayon::prelude::*;
+
+use crate::cli::BuildDbArgs;
+use crate::progress;
+
+/// Mesh file extensions a folder is searched for.
+const MESH_EXTENSIONS: [&str; 3] = ["stl", "obj", "ply"];
+
+/// Every mesh `paths` names: files as given, folders as their mesh files sorted by name.
+pub fn collect_meshes(paths: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in paths {
+        let meta = std::fs::metadata(p).with_context(|| p.display().to_string())?;
+        if meta.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| p.display().to_string())?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| {
+                    f.extension().is_some_and(|e| {
+                        MESH_EXTENSIONS.contains(&e.to_string_lossy().to_ascii_lowercase().as_str())
+                    })
+                })
+                .collect();
+            found.sort();
+            if found.is_empty() {
+                bail!("{}: no .stl, .obj or .ply file in this folder", p.display());
+            }
+            out.extend(found);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    let mut seen = std::collections::HashSet::new();
+    out.retain(|p| seen.insert(p.canonicalize().unwrap_or_else(|_| p.clone())));
+    Ok(out)
+}
+
+/// A Ctrl-C flag, set by the first interrupt; later interrupts end the process at once.
+pub fn interrupt_flag() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    let _ = ctrlc::set_handler(move || {
+        if f.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("graspmatch: interrupted, stopping (nothing will be written)");
+    });
+    flag
+}
+
+fn dataset_params(args: &BuildDbArgs) -> anyhow::Result<DatasetParams> {
+    let mut p = match &args.dataset {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
+            toml::from_str(&text)
+                .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.message()))?
+        }
+        None => DatasetParams::default(),
+    };
+    if args.no_support_plane {
+        p.support_plane = false;
+    }
+    if let Some(n) = args.good {
+        p.good_per_object = n;
+    }
+    if let Some(n) = args.bad {
+        p.bad_per_object = n;
+    }
+    if let Some(n) = args.colliding {
+        p.colliding_per_object = n;
+    }
+    if let Some(n) = args.max_candidates {
+        p.max_candidates = n;
+    }
+    Ok(p)
+}
+
+enum Outcome {
+    Built(ObjectDataset),
+    Skipped(String),
+}
+
+/// Runs `build-db`.
+pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
+    let config = crate::params::load(&args.source)?;
+    let spec = config.spec()?;
+    let gripper = crate::gripper_arg::load(&args.gripper)?;
+    let params = dataset_params(&args)?;
+    if !(args.scale.is_finite() && args.scale > 0.0) {
+        bail!("--scale must be a positive number, got {}", args.scale);
+    }
+    let files = collect_meshes(&args.objects)?;
+    let interrupted = interrupt_flag();
+    let started = Instant::now();
+
+    // Read and hash every file first: a missing or unreadable file fails before any work.
+    let mut sources = Vec::with_capacity(files.len());
+    for f in &files {
+        let bytes = std::fs::read(f).with_context(|| f.display().to_string())?;
+        sources.push(SourceMesh {
+            name: f.file_name().map_or_else(
+                || f.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            ),
+            digest: format!("{:08x}", crc32fast::hash(&bytes)),
+            hash: "crc32".into(),
+        });
+    }
+    let meshes: Vec<Mesh> = files
+        .par_iter()
+        .map(|f| Mesh::load(f, args.scale))
+        .collect::<Result<_, GeometryError>>()?;
+
+    let pb = progress::bar(files.len() as u64, "objects");
+    let outcomes: Vec<Outcome> = meshes
+        .par_iter()
+        .zip(&sources)
+        .map(|(mesh, src)| {
+            if interrupted.load(Ordering::SeqCst) {
+                return Ok(Outcome::Skipped("interrupted".into()));
+            }
+            let digest = u64::from_str_radix(&src.digest, 16).unwrap_or(0);
+            let seed = args.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ digest;
+            let r = build_object(mesh, &gripper, &spec, &params, seed);
+            pb.inc(1);
+            pb.set_message(src.name.clone());
+            Ok(match r {
+                Ok(d) if d.samples.is_empty() => Outcome::Skipped("no grasp found".into()),
+                Ok(d) => Outcome::Built(d),
+                Err(GeometryError::InvalidMesh(why)) => Outcome::Skipped(why),
+                Err(e) => return Err(e),
+            })
+        })
+        .collect::<Result<_, GeometryError>>()?;
+    pb.finish_and_clear();
+    if interrupted.load(Ordering::SeqCst) {
+        bail!("interrupted: {} was not written", args.out.display());
+    }
+
+    let mut grids = GridDatabase::new(spec.clone());
+    let mut entries = Vec::new();
+    let mut kept_sources = Vec::new();
+    let mut timings = Timings::default();
+    let mut rows = Vec::new();
+    for (outcome, src) in outcomes.into_iter().zip(sources) {
+        match outcome {
+            Outcome::Skipped(why) => {
+                eprintln!("graspmatch: skipped {}: {why}", src.name);
+            }
+            Outcome::Built(d) => {
+                let object = kept_sources.len() as u32;
+                timings += d.timings;
+                let (mut good, mut bad, mut col) = (0, 0, 0);
+                for s in &d.samples {
+                    let label = if s.quality.is_good() { 1.0 } else { 0.0 };
+                    match (s.quality.energy < 0.0, s.quality.is_good()) {
+                        (true, _) => col += 1,
+                        (false, true) => good += 1,
+                        (false, false) => bad += 1,
+                    }
+                    grids.push(&s.pyramid, label)?;
+                    let p = s.object_from_gripper;
+                    entries.push(EntryMeta {
+                        object,
+                        stable_pose: s.stable_pose,
+                        position: p.translation.to_array(),
+                        orientation: p.rotation.to_array(),
+                        quality: s.quality.energy,
+                    });
+                }
+                rows.push((src.name.clone(), good, bad, col, d.candidates));
+                kept_sources.push(src);
+            }
+        }
+    }
+    if grids.is_empty() {
+        bail!("no object gave a grasp: nothing to write");
+    }
+    let mut meta = DbMetadata::new(spec, gripper);
+    meta.label_kind = "metric".into();
+    meta.sources = kept_sources;
+    meta.written_by = format!("graspmatch {}", env!("CARGO_PKG_VERSION"));
+    meta.build = serde_json::json!({
+        "seed": args.seed,
+        "scale": args.scale,
+        "dataset": params,
+        "matching": config,
+    });
+    let t = Instant::now();
+    graspmatch_db::write(&args.out, &grids, &entries, &meta)?;
+    let writing = t.elapsed();
+    let total = started.elapsed();
+
+    println!(
+        "{:<34} {:>6} {:>6} {:>9} {:>10}",
+        "object", "good", "bad", "colliding", "candidates"
+    );
+    for (name, g, b, c, n) in &rows {
+        println!("{name:<34} {g:>6} {b:>6} {c:>9} {n:>10}");
+    }
+    let threads = rayon::current_num_threads() as f64;
+    println!(
+        "wrote {} grids from {} objects to {} in {:.1} s: {:.0} grids/s on {} threads",
+        grids.len(),
+        rows.len(),
+        args.out.display(),
+        total.as_secs_f64(),
+        grids.len() as f64 / total.as_secs_f64(),
+        threads
+    );
+    println!(
+        "time (summed over threads): setup {:.1} s, sampling {:.1} s, quality {:.1} s, voxelisation {:.1} s; writing {:.2} s",
+        timings.setup.as_secs_f64(),
+        timings.sampling.as_secs_f64(),
+        timings.quality.as_secs_f64(),
+        timings.voxelisation.as_secs_f64(),
+        writing.as_secs_f64()
+    );
+    Ok(())
+}
