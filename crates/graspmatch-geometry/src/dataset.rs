@@ -2,6 +2,7 @@
 //! good, bad (spread over the bad range) and colliding, their quality, and their
 //! perfect-information grids.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use glam::Vec3;
@@ -114,13 +115,14 @@ pub struct ObjectDataset {
 }
 
 /// Builds the grasps and grids of `mesh` (in its own frame, metres). Deterministic for a
-/// given `seed`.
+/// given `seed`. Returns [`GeometryError::Interrupted`] soon after `stop` becomes true.
 pub fn build_object(
     mesh: &Mesh,
     gripper: &Gripper,
     spec: &GridSpec,
     params: &DatasetParams,
     seed: u64,
+    stop: &AtomicBool,
 ) -> Result<ObjectDataset, GeometryError> {
     let mut timings = Timings::default();
     let t0 = Instant::now();
@@ -163,6 +165,9 @@ pub fn build_object(
         && !full(&good, &bad, &colliding)
     {
         draws += 1;
+        if stop.load(Ordering::Relaxed) {
+            return Err(GeometryError::Interrupted);
+        }
         let u: f32 = rng.random();
         let mut acc = 0.0;
         let pi = poses
@@ -234,6 +239,9 @@ pub fn build_object(
     let samples = kept
         .into_iter()
         .map(|(pi, pose, quality)| {
+            if stop.load(Ordering::Relaxed) {
+                return Err(GeometryError::Interrupted);
+            }
             let (scene, _) = &scenes[pi as usize];
             let grid = perfect_grid(scene.mesh(), &pose, spec, Surroundings { plane_z });
             let pyramid = Pyramid::from_finest(spec, grid)

@@ -23,6 +23,9 @@ pub enum GeometryError {
         /// What is wrong.
         what: String,
     },
+    /// The caller asked the work to stop.
+    #[error("interrupted")]
+    Interrupted,
     /// A mesh given in memory is unusable.
     #[error("invalid mesh: {0}")]
     InvalidMesh(String),

@@ -7,6 +7,7 @@
 pub mod dataset;
 pub mod error;
 pub mod mesh;
+pub mod primitives;
 pub mod quality;
 pub mod sampling;
 pub mod scene;

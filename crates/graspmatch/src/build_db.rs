@@ -133,13 +133,14 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
             }
             let digest = u64::from_str_radix(&src.digest, 16).unwrap_or(0);
             let seed = args.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ digest;
-            let r = build_object(mesh, &gripper, &spec, &params, seed);
+            let r = build_object(mesh, &gripper, &spec, &params, seed, &interrupted);
             pb.inc(1);
             pb.set_message(src.name.clone());
             Ok(match r {
                 Ok(d) if d.samples.is_empty() => Outcome::Skipped("no grasp found".into()),
                 Ok(d) => Outcome::Built(d),
                 Err(GeometryError::InvalidMesh(why)) => Outcome::Skipped(why),
+                Err(GeometryError::Interrupted) => Outcome::Skipped("interrupted".into()),
                 Err(e) => return Err(e),
             })
         })

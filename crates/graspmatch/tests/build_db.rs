@@ -1,0 +1,263 @@
+//! `build-db`, `db info/verify/merge` and `bench match --db` end to end, on meshes the test
+//! generates (nothing from outside the repository).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use glam::Vec3;
+use graspmatch_geometry::Mesh;
+
+fn graspmatch(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_graspmatch"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("graspmatch-build-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+/// A folder with two small objects and a file that is not a mesh.
+fn objects() -> PathBuf {
+    let d = dir("objects");
+    Mesh::cuboid(Vec3::new(0.02, 0.03, 0.05))
+        .write_stl(&d.join("box.stl"))
+        .expect("write");
+    Mesh::cylinder(0.025, 0.1, 32)
+        .write_stl(&d.join("can.stl"))
+        .expect("write");
+    std::fs::write(d.join("README.txt"), "not a mesh").expect("write");
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+const SMALL: [&str; 8] = [
+    "--good",
+    "12",
+    "--bad",
+    "9",
+    "--colliding",
+    "3",
+    "--max-candidates",
+    "600",
+];
+
+fn build(objects: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["build-db", "--objects", s(objects), "--out", s(out)];
+    args.extend(SMALL);
+    args.extend(extra);
+    graspmatch(&args)
+}
+
+#[test]
+fn build_info_verify_merge_and_match() {
+    let objs = objects();
+    let d = dir("db");
+    let a = d.join("a.gmdb");
+    let o = build(&objs, &a, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(out.contains("box.stl") && out.contains("can.stl"), "{out}");
+    assert!(out.contains("grids/s"), "{out}");
+
+    // Same inputs and seed: the same bytes. Another seed: another file.
+    let b = d.join("b.gmdb");
+    assert!(build(&objs, &b, &[]).status.success());
+    assert_eq!(
+        std::fs::read(&a).expect("read"),
+        std::fs::read(&b).expect("read")
+    );
+    let c = d.join("c.gmdb");
+    assert!(build(&objs, &c, &["--seed", "9"]).status.success());
+    assert_ne!(
+        std::fs::read(&a).expect("read"),
+        std::fs::read(&c).expect("read")
+    );
+
+    let o = graspmatch(&["db", "info", s(&a)]);
+    assert!(o.status.success());
+    let info = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        info.contains("pr2") && info.contains("[40, 25, 10, 5]"),
+        "{info}"
+    );
+    let row = info
+        .lines()
+        .find(|l| l.starts_with("box.stl"))
+        .expect("a row for the box");
+    let counts: Vec<usize> = row
+        .split_whitespace()
+        .skip(1)
+        .take(3)
+        .map(|x| x.parse().expect("count"))
+        .collect();
+    assert_eq!(counts, vec![12, 9, 3], "{row}");
+
+    let o = graspmatch(&["db", "verify", s(&a)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    let m = d.join("m.gmdb");
+    let o = graspmatch(&["db", "merge", s(&a), s(&c), "--out", s(&m)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let info = String::from_utf8_lossy(&graspmatch(&["db", "info", s(&m)]).stdout).into_owned();
+    assert!(info.contains("box.stl"));
+    let total = info
+        .lines()
+        .find(|l| l.starts_with("total"))
+        .expect("total row");
+    let sum: usize = total
+        .split_whitespace()
+        .skip(1)
+        .map(|x| x.parse::<usize>().expect("count"))
+        .sum();
+    let single: usize = {
+        let i = String::from_utf8_lossy(&graspmatch(&["db", "info", s(&a)]).stdout).into_owned();
+        i.lines()
+            .find(|l| l.starts_with("total"))
+            .expect("total")
+            .split_whitespace()
+            .skip(1)
+            .map(|x| x.parse::<usize>().expect("n"))
+            .sum()
+    };
+    assert!(sum > single, "merged {sum} vs single {single}");
+
+    let o = graspmatch(&[
+        "bench",
+        "match",
+        "--db",
+        s(&a),
+        "--queries",
+        "10",
+        "--exhaustive-queries",
+        "2",
+        "--reference-queries",
+        "1",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(v["db_grids"].as_u64(), Some(single as u64));
+    assert!(v["matched_fraction"].as_f64().expect("number") > 0.0);
+}
+
+#[test]
+fn free_floating_and_other_grippers() {
+    let objs = objects();
+    let d = dir("variants");
+    let f = d.join("free.gmdb");
+    let o = build(&objs, &f, &["--no-support-plane", "--gripper", "franka"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let info = String::from_utf8_lossy(&graspmatch(&["db", "info", s(&f)]).stdout).into_owned();
+    assert!(info.contains("franka"), "{info}");
+    // A gripper from a TOML file.
+    let toml = d.join("mine.toml");
+    std::fs::write(&toml, "name = \"mine\"\nmax_opening_m = 0.07\nfinger_length_m = 0.04\npad_height_m = 0.02\nfinger_thickness_m = 0.01\npalm_depth_m = 0.04\npalm_width_m = 0.09\npalm_height_m = 0.05\n").expect("write");
+    let g = d.join("mine.gmdb");
+    let o = build(&objs, &g, &["--gripper", s(&toml)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&graspmatch(&["db", "info", s(&g)]).stdout).contains("mine"));
+}
+
+#[test]
+fn bad_inputs_exit_2_naming_the_problem_and_write_nothing() {
+    let d = dir("bad");
+    let out = d.join("never.gmdb");
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec!["--objects".into(), "/nonexistent/meshes".into()],
+            "/nonexistent/meshes",
+        ),
+        (vec!["--objects".into(), s(&d).into()], "no .stl"),
+        (
+            vec![
+                "--objects".into(),
+                s(&objects()).into(),
+                "--gripper".into(),
+                "nope".into(),
+            ],
+            "nope",
+        ),
+        (
+            vec![
+                "--objects".into(),
+                s(&objects()).into(),
+                "--scale=-1".into(),
+            ],
+            "scale",
+        ),
+    ];
+    for (extra, needle) in cases {
+        let mut args: Vec<String> = vec!["build-db".into(), "--out".into(), s(&out).into()];
+        args.extend(extra);
+        let o = Command::new(env!("CARGO_BIN_EXE_graspmatch"))
+            .args(&args)
+            .output()
+            .expect("runs");
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    }
+    let broken = d.join("broken.stl");
+    std::fs::write(&broken, b"solid nothing useful").expect("write");
+    let o = graspmatch(&["build-db", "--objects", s(&broken), "--out", s(&out)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("broken.stl"));
+    assert!(!out.exists());
+
+    for (name, bytes) in [
+        ("foreign.gmdb", b"hello world, no database".to_vec()),
+        ("empty.gmdb", Vec::new()),
+    ] {
+        let p = d.join(name);
+        std::fs::write(&p, bytes).expect("write");
+        for cmd in ["info", "verify"] {
+            let o = graspmatch(&["db", cmd, s(&p)]);
+            assert_eq!(o.status.code(), Some(2));
+            assert!(String::from_utf8_lossy(&o.stderr).contains(name));
+        }
+    }
+}
+
+#[test]
+fn ctrl_c_leaves_no_database() {
+    let objs = objects();
+    let d = dir("interrupt");
+    let out = d.join("x.gmdb");
+    let child = Command::new(env!("CARGO_BIN_EXE_graspmatch"))
+        .args([
+            "build-db",
+            "--objects",
+            s(&objs),
+            "--out",
+            s(&out),
+            "--max-candidates",
+            "100000",
+            "--good",
+            "100000",
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    std::thread::sleep(std::time::Duration::from_millis(400));
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let o = child.wait_with_output().expect("wait");
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("interrupted"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(!out.exists());
+    let leftovers = std::fs::read_dir(&d).expect("dir").count();
+    assert_eq!(leftovers, 0);
+}
