@@ -29,6 +29,9 @@ pub enum Command {
     /// Build a feature database from object meshes (OBJ, STL, PLY; a folder means every
     /// mesh in it).
     BuildDb(BuildDbArgs),
+    /// Write a PNG picture of one database grid (occupied cells as cubes, the gripper
+    /// outlined), like the paper's Fig. 1(c, d).
+    Render(RenderArgs),
     /// Inspect, check or merge database files.
     #[command(subcommand)]
     Db(DbCommand),
@@ -160,4 +163,27 @@ pub struct BenchMatchArgs {
     /// Matching parameters.
     #[command(flatten)]
     pub source: ParamsSource,
+}
+
+/// Arguments of `graspmatch render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// The database file.
+    #[arg(long)]
+    pub db: PathBuf,
+    /// Index of the entry to draw (`db info` lists the objects; entries are in build order).
+    #[arg(long)]
+    pub entry: usize,
+    /// Pyramid level: 0 is the finest.
+    #[arg(long, default_value_t = 0)]
+    pub level: usize,
+    /// The PNG file to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Image side, pixels.
+    #[arg(long, default_value_t = 640)]
+    pub size: u32,
+    /// Also draw empty cells (small green dots).
+    #[arg(long)]
+    pub show_empty: bool,
 }

@@ -9,6 +9,7 @@ mod db_cmd;
 mod gripper_arg;
 mod params;
 mod progress;
+mod render_cmd;
 
 use std::process::ExitCode;
 
@@ -82,5 +83,6 @@ fn run(cli: cli::Cli) -> anyhow::Result<()> {
         cli::Command::Params(args) => params::print(args),
         cli::Command::BuildDb(args) => build_db::run(args),
         cli::Command::Db(cmd) => db_cmd::run(cmd),
+        cli::Command::Render(args) => render_cmd::run(args),
     }
 }

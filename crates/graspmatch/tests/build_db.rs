@@ -20,9 +20,10 @@ fn dir(name: &str) -> PathBuf {
     d
 }
 
-/// A folder with two small objects and a file that is not a mesh.
-fn objects() -> PathBuf {
-    let d = dir("objects");
+/// A folder with two small objects and a file that is not a mesh (one per test: tests run
+/// in parallel).
+fn objects(test: &str) -> PathBuf {
+    let d = dir(&format!("objects-{test}"));
     Mesh::cuboid(Vec3::new(0.02, 0.03, 0.05))
         .write_stl(&d.join("box.stl"))
         .expect("write");
@@ -57,7 +58,7 @@ fn build(objects: &Path, out: &Path, extra: &[&str]) -> Output {
 
 #[test]
 fn build_info_verify_merge_and_match() {
-    let objs = objects();
+    let objs = objects("main");
     let d = dir("db");
     let a = d.join("a.gmdb");
     let o = build(&objs, &a, &[]);
@@ -98,6 +99,34 @@ fn build_info_verify_merge_and_match() {
         .map(|x| x.parse().expect("count"))
         .collect();
     assert_eq!(counts, vec![12, 9, 3], "{row}");
+
+    let png = d.join("entry.png");
+    let o = graspmatch(&[
+        "render",
+        "--db",
+        s(&a),
+        "--entry",
+        "3",
+        "--out",
+        s(&png),
+        "--size",
+        "200",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = image::open(&png).expect("a PNG").to_rgb8();
+    assert_eq!(img.dimensions(), (200, 200));
+    let red = img.pixels().filter(|p| p[0] > 120 && p[1] < 80).count();
+    assert!(red > 100, "occupied cells drawn: {red} red pixels");
+    let o = graspmatch(&[
+        "render",
+        "--db",
+        s(&a),
+        "--entry",
+        "99999",
+        "--out",
+        s(&png),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
 
     let o = graspmatch(&["db", "verify", s(&a)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -149,7 +178,7 @@ fn build_info_verify_merge_and_match() {
 
 #[test]
 fn free_floating_and_other_grippers() {
-    let objs = objects();
+    let objs = objects("variants");
     let d = dir("variants");
     let f = d.join("free.gmdb");
     let o = build(&objs, &f, &["--no-support-plane", "--gripper", "franka"]);
@@ -178,7 +207,7 @@ fn bad_inputs_exit_2_naming_the_problem_and_write_nothing() {
         (
             vec![
                 "--objects".into(),
-                s(&objects()).into(),
+                s(&objects("bad")).into(),
                 "--gripper".into(),
                 "nope".into(),
             ],
@@ -187,7 +216,7 @@ fn bad_inputs_exit_2_naming_the_problem_and_write_nothing() {
         (
             vec![
                 "--objects".into(),
-                s(&objects()).into(),
+                s(&objects("bad")).into(),
                 "--scale=-1".into(),
             ],
             "scale",
@@ -228,7 +257,7 @@ fn bad_inputs_exit_2_naming_the_problem_and_write_nothing() {
 
 #[test]
 fn ctrl_c_leaves_no_database() {
-    let objs = objects();
+    let objs = objects("ctrl-c");
     let d = dir("interrupt");
     let out = d.join("x.gmdb");
     let child = Command::new(env!("CARGO_BIN_EXE_graspmatch"))
