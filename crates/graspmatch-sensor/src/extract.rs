@@ -1,0 +1,422 @@
+//! From registered views to a tri-state grid around each grasp.
+//!
+//! Semantics, for every view: a cell is **occupied** when a return (a point) falls in it;
+//! **empty** when the sensor's line of sight reached past it, i.e. it lies between the
+//! sensor and a return, at least `margin` (one finest cell by default) before that return,
+//! so that depth noise does not carve into surfaces; **unknown** otherwise: behind
+//! surfaces, outside the field of view, or along pixels with no return (a missing return
+//! is not evidence of free space). Views are fused: occupied in any view wins; else empty
+//! in any view; else unknown.
+//!
+//! Two implementations:
+//! - [`Observations::extract_reference`] traces every return's ray through the grid cell by
+//!   cell ([`crate::raycast::traverse`]): exact, and slow for many grasps.
+//! - [`Observations::extract`] looks at it from the cells' side, as TSDF integration does:
+//!   each cell centre is projected into the view's range image (the depth image itself, or,
+//!   for a point cloud, a spherical range image built once from the cloud around its sensor
+//!   origin) and compared with the range there. Occupied cells come from the returns near
+//!   the grasp, found through a spatial index built once per view. Building the
+//!   observations costs one pass over the data; each grasp then costs one pass over its
+//!   cells, independent of the image size.
+
+use std::collections::HashMap;
+
+use glam::{Mat3, Vec3};
+use graspmatch_core::{Cell, GridSpec, TriGrid};
+use graspmatch_geometry::Pose;
+
+use crate::camera::DepthImage;
+use crate::error::SensorError;
+use crate::raycast::traverse;
+
+/// One registered view of the scene.
+#[derive(Debug, Clone)]
+pub enum View {
+    /// A depth image and the pose of the camera's optical frame in the world.
+    Depth {
+        /// The image.
+        image: DepthImage,
+        /// `world_from_camera`.
+        world_from_camera: Pose,
+    },
+    /// A point cloud in the world frame and the sensor's origin in the world.
+    Cloud {
+        /// The returns, world frame, metres.
+        points: Vec<Vec3>,
+        /// Where the rays start, world frame.
+        origin: Vec3,
+    },
+}
+
+/// Angular resolution of the spherical range image of a point cloud, radians (0.1°:
+/// about a VGA depth camera's pixel).
+pub const CLOUD_ANGULAR_RESOLUTION_RAD: f32 = 0.1 * std::f32::consts::PI / 180.0;
+/// Size of the buckets of the spatial index of returns, metres.
+const BUCKET_M: f32 = 0.05;
+
+#[derive(Debug, Clone)]
+enum Projector {
+    Pinhole {
+        image: DepthImage,
+        camera_from_world: Pose,
+    },
+    Spherical {
+        /// Rows: the range image's forward, left and up axes in the world.
+        basis: Mat3,
+        az0: f32,
+        el0: f32,
+        width: usize,
+        height: usize,
+        range_m: Vec<f32>,
+    },
+}
+
+#[derive(Debug, Clone)]
+struct Prepared {
+    projector: Projector,
+    origin: Vec3,
+    points: Vec<Vec3>,
+    buckets: HashMap<[i32; 3], Vec<u32>>,
+}
+
+/// Views prepared for extracting many grasp grids.
+#[derive(Debug, Clone)]
+pub struct Observations {
+    views: Vec<Prepared>,
+    margin_cells: f32,
+}
+
+fn bucket_of(p: Vec3) -> [i32; 3] {
+    [
+        (p.x / BUCKET_M).floor() as i32,
+        (p.y / BUCKET_M).floor() as i32,
+        (p.z / BUCKET_M).floor() as i32,
+    ]
+}
+
+impl Observations {
+    /// Prepares `views`; fails when there is no view or a view has no return at all.
+    pub fn new(views: Vec<View>) -> Result<Self, SensorError> {
+        if views.is_empty() {
+            return Err(SensorError::Invalid("no sensor view given".into()));
+        }
+        let prepared = views
+            .into_iter()
+            .map(prepare)
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self {
+            views: prepared,
+            margin_cells: 1.0,
+        })
+    }
+
+    /// Sets the carving margin before each return, in finest cells (default 1).
+    pub fn with_margin_cells(mut self, cells: f32) -> Self {
+        self.margin_cells = cells.max(0.0);
+        self
+    }
+
+    /// Number of views.
+    pub fn view_count(&self) -> usize {
+        self.views.len()
+    }
+
+    /// Total number of returns over all views.
+    pub fn point_count(&self) -> usize {
+        self.views.iter().map(|v| v.points.len()).sum()
+    }
+
+    /// All returns, world frame (every view's, in order).
+    pub fn points(&self) -> impl Iterator<Item = Vec3> + '_ {
+        self.views.iter().flat_map(|v| v.points.iter().copied())
+    }
+
+    /// The finest grid of `spec` around the gripper at `world_from_gripper` (fast path).
+    pub fn extract(&self, world_from_gripper: &Pose, spec: &GridSpec) -> TriGrid {
+        let n = spec.finest();
+        let cell = spec.cell_size_m(0);
+        let margin = self.margin_cells * cell;
+        let mut fused: Option<TriGrid> = None;
+        for v in &self.views {
+            let mut g = TriGrid::unknown(n);
+            free_cells(v, world_from_gripper, spec, margin, &mut g);
+            occupied_cells(v, world_from_gripper, spec, &mut g);
+            match &mut fused {
+                None => fused = Some(g),
+                Some(f) => {
+                    let _ = f.fuse(&g);
+                }
+            }
+        }
+        fused.unwrap_or_else(|| TriGrid::unknown(n))
+    }
+
+    /// The same grid by tracing every return's ray cell by cell (the reference).
+    pub fn extract_reference(&self, world_from_gripper: &Pose, spec: &GridSpec) -> TriGrid {
+        let n = spec.finest();
+        let cell = spec.cell_size_m(0);
+        let lo = Vec3::splat(-0.5 * spec.side_m());
+        let margin = self.margin_cells * cell;
+        let mut fused: Option<TriGrid> = None;
+        for v in &self.views {
+            let mut free = vec![false; n * n * n];
+            let mut occ = vec![false; n * n * n];
+            let o = world_from_gripper.inverse_transform_point(v.origin);
+            for &p in &v.points {
+                let p = world_from_gripper.inverse_transform_point(p);
+                let d = p - o;
+                let len = d.length();
+                if len <= margin {
+                    continue;
+                }
+                let end = o + d * ((len - margin) / len);
+                traverse(o, end, lo, cell, n, |i, j, k| {
+                    free[i + n * (j + n * k)] = true
+                });
+                if let Some([i, j, k]) = spec.cell_of_point(0, p.to_array()) {
+                    occ[i + n * (j + n * k)] = true;
+                }
+            }
+            let g = TriGrid::from_fn(n, |i, j, k| {
+                let idx = i + n * (j + n * k);
+                if occ[idx] {
+                    Cell::Occupied
+                } else if free[idx] {
+                    Cell::Empty
+                } else {
+                    Cell::Unknown
+                }
+            });
+            match &mut fused {
+                None => fused = Some(g),
+                Some(f) => {
+                    let _ = f.fuse(&g);
+                }
+            }
+        }
+        fused.unwrap_or_else(|| TriGrid::unknown(n))
+    }
+}
+
+fn prepare(view: View) -> Result<Prepared, SensorError> {
+    let (projector, origin, points) = match view {
+        View::Depth {
+            image,
+            world_from_camera,
+        } => {
+            image.intrinsics.validate()?;
+            let i = image.intrinsics;
+            if image.depth_m.len() != (i.width * i.height) as usize {
+                return Err(SensorError::Invalid(format!(
+                    "depth image has {} pixels, the intrinsics say {} × {}",
+                    image.depth_m.len(),
+                    i.width,
+                    i.height
+                )));
+            }
+            let mut points = Vec::new();
+            for v in 0..i.height {
+                for u in 0..i.width {
+                    if let Some(p) = image.point(u, v) {
+                        points.push(world_from_camera.transform_point(p));
+                    }
+                }
+            }
+            let origin = world_from_camera.translation;
+            (
+                Projector::Pinhole {
+                    image,
+                    camera_from_world: world_from_camera.inverse(),
+                },
+                origin,
+                points,
+            )
+        }
+        View::Cloud { points, origin } => {
+            let points: Vec<Vec3> = points
+                .into_iter()
+                .filter(|p| p.is_finite() && (*p - origin).length() > 1e-4)
+                .collect();
+            if !origin.is_finite() {
+                return Err(SensorError::Invalid(
+                    "the sensor origin is not finite".into(),
+                ));
+            }
+            (spherical(&points, origin), origin, points)
+        }
+    };
+    if points.is_empty() {
+        return Err(SensorError::Invalid("a view has no valid return".into()));
+    }
+    let mut buckets: HashMap<[i32; 3], Vec<u32>> = HashMap::new();
+    for (i, &p) in points.iter().enumerate() {
+        buckets.entry(bucket_of(p)).or_default().push(i as u32);
+    }
+    Ok(Prepared {
+        projector,
+        origin,
+        points,
+        buckets,
+    })
+}
+
+/// The spherical range image of a cloud around its origin: the shortest return per
+/// direction bin.
+fn spherical(points: &[Vec3], origin: Vec3) -> Projector {
+    let mean = points
+        .iter()
+        .map(|&p| (p - origin).normalize_or_zero())
+        .sum::<Vec3>()
+        .normalize_or(Vec3::X);
+    let up0 = if mean.cross(Vec3::Z).length_squared() < 1e-6 {
+        Vec3::Y
+    } else {
+        Vec3::Z
+    };
+    let left = up0.cross(mean).normalize();
+    let up = mean.cross(left);
+    let basis = Mat3::from_cols(mean, left, up).transpose();
+    let angles: Vec<(f32, f32, f32)> = points
+        .iter()
+        .map(|&p| {
+            let v = basis * (p - origin);
+            (v.y.atan2(v.x), v.z.atan2(v.x.hypot(v.y)), v.length())
+        })
+        .collect();
+    let res = CLOUD_ANGULAR_RESOLUTION_RAD;
+    let (mut az0, mut az1, mut el0, mut el1) = (
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+    );
+    for &(a, e, _) in &angles {
+        az0 = az0.min(a);
+        az1 = az1.max(a);
+        el0 = el0.min(e);
+        el1 = el1.max(e);
+    }
+    let width = (((az1 - az0) / res).floor() as usize + 1).min(1 << 14);
+    let height = (((el1 - el0) / res).floor() as usize + 1).min(1 << 14);
+    let mut range_m = vec![0.0f32; width * height];
+    for &(a, e, r) in &angles {
+        let u = (((a - az0) / res) as usize).min(width - 1);
+        let v = (((e - el0) / res) as usize).min(height - 1);
+        let slot = &mut range_m[v * width + u];
+        if *slot == 0.0 || r < *slot {
+            *slot = r;
+        }
+    }
+    Projector::Spherical {
+        basis,
+        az0,
+        el0,
+        width,
+        height,
+        range_m,
+    }
+}
+
+/// Marks the cells this view saw through as empty.
+fn free_cells(
+    v: &Prepared,
+    world_from_gripper: &Pose,
+    spec: &GridSpec,
+    margin: f32,
+    g: &mut TriGrid,
+) {
+    let n = spec.finest();
+    let cell = spec.cell_size_m(0);
+    let half = 0.5 * spec.side_m();
+    let axes = Mat3::from_quat(world_from_gripper.rotation);
+    // Cell centres in the world: base + i dx + j dy + k dz.
+    let base_w = world_from_gripper.transform_point(Vec3::splat(-half + 0.5 * cell));
+    let (dx, dy, dz) = (axes.x_axis * cell, axes.y_axis * cell, axes.z_axis * cell);
+    match &v.projector {
+        Projector::Pinhole {
+            image,
+            camera_from_world,
+        } => {
+            let r = Mat3::from_quat(camera_from_world.rotation);
+            let base = camera_from_world.transform_point(base_w);
+            let (cx, cy, cz) = (r * dx, r * dy, r * dz);
+            let intr = image.intrinsics;
+            let (w, h) = (intr.width as f32, intr.height as f32);
+            let mut idx = 0;
+            for k in 0..n {
+                for j in 0..n {
+                    let mut p = base + cy * j as f32 + cz * k as f32;
+                    for _ in 0..n {
+                        if p.z > 0.0 {
+                            let u = intr.fx * p.x / p.z + intr.cx;
+                            let vv = intr.fy * p.y / p.z + intr.cy;
+                            if u >= 0.0 && vv >= 0.0 && u < w && vv < h {
+                                let d =
+                                    image.depth_m[vv as usize * intr.width as usize + u as usize];
+                                if d > 0.0 && p.z < d - margin {
+                                    g.set_linear(idx, Cell::Empty);
+                                }
+                            }
+                        }
+                        p += cx;
+                        idx += 1;
+                    }
+                }
+            }
+        }
+        Projector::Spherical {
+            basis,
+            az0,
+            el0,
+            width,
+            height,
+            range_m,
+        } => {
+            let base = *basis * (base_w - v.origin);
+            let (cx, cy, cz) = (*basis * dx, *basis * dy, *basis * dz);
+            let res = CLOUD_ANGULAR_RESOLUTION_RAD;
+            let mut idx = 0;
+            for k in 0..n {
+                for j in 0..n {
+                    let mut p = base + cy * j as f32 + cz * k as f32;
+                    for _ in 0..n {
+                        let a = (p.y.atan2(p.x) - az0) / res;
+                        let e = (p.z.atan2(p.x.hypot(p.y)) - el0) / res;
+                        if a >= 0.0 && e >= 0.0 && (a as usize) < *width && (e as usize) < *height {
+                            let r = range_m[e as usize * width + a as usize];
+                            if r > 0.0 && p.length() < r - margin {
+                                g.set_linear(idx, Cell::Empty);
+                            }
+                        }
+                        p += cx;
+                        idx += 1;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Marks the cells holding a return of this view as occupied.
+fn occupied_cells(v: &Prepared, world_from_gripper: &Pose, spec: &GridSpec, g: &mut TriGrid) {
+    let n = spec.finest();
+    let reach = 0.5 * spec.side_m() * 3f32.sqrt();
+    let c = world_from_gripper.translation;
+    let lo = bucket_of(c - Vec3::splat(reach));
+    let hi = bucket_of(c + Vec3::splat(reach));
+    for bx in lo[0]..=hi[0] {
+        for by in lo[1]..=hi[1] {
+            for bz in lo[2]..=hi[2] {
+                let Some(ids) = v.buckets.get(&[bx, by, bz]) else {
+                    continue;
+                };
+                for &i in ids {
+                    let p = world_from_gripper.inverse_transform_point(v.points[i as usize]);
+                    if let Some([a, b, cc]) = spec.cell_of_point(0, p.to_array()) {
+                        g.set_linear(a + n * (b + n * cc), Cell::Occupied);
+                    }
+                }
+            }
+        }
+    }
+}

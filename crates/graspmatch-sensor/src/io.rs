@@ -1,0 +1,402 @@
+//! Sensor files: PCD v0.7 and PLY point clouds, 16-bit depth PNGs, and the JSON files of
+//! intrinsics and poses. Every reader checks its input and names the file in its errors;
+//! third-party parsers are additionally guarded so that no input can panic the caller.
+
+use std::io::Write;
+use std::path::Path;
+
+use glam::{Quat, Vec3};
+use graspmatch_geometry::Pose;
+
+use crate::camera::{DepthImage, Intrinsics, PoseJson};
+use crate::error::SensorError;
+
+/// Most points a cloud file may declare (a sanity bound against garbage headers).
+pub const MAX_POINTS: u64 = 50_000_000;
+
+/// A point cloud as read from a file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CloudFile {
+    /// Finite points, in the file's frame, metres.
+    pub points: Vec<Vec3>,
+    /// The sensor pose in the cloud's frame, if the file says (PCD `VIEWPOINT`).
+    pub viewpoint: Option<Pose>,
+    /// Points skipped because a coordinate was not finite (NaNs of organised clouds).
+    pub skipped: usize,
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SensorError + '_ {
+    move |source| SensorError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Runs a third-party parser, turning a panic into an error naming the file.
+fn guarded<T>(path: &Path, f: impl FnOnce() -> Result<T, SensorError>) -> Result<T, SensorError> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|_| {
+        Err(SensorError::bad(
+            path,
+            "malformed file (the parser gave up)",
+        ))
+    })
+}
+
+/// Reads a point cloud, PCD or PLY by extension.
+pub fn read_cloud(path: &Path) -> Result<CloudFile, SensorError> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    let cloud = match ext.as_str() {
+        "pcd" => guarded(path, || read_pcd(path))?,
+        "ply" => guarded(path, || read_ply(path))?,
+        _ => {
+            return Err(SensorError::bad(
+                path,
+                "not a point cloud file this reads (.pcd, .ply)",
+            ));
+        }
+    };
+    if cloud.points.is_empty() {
+        return Err(SensorError::bad(path, "the cloud has no finite point"));
+    }
+    Ok(cloud)
+}
+
+fn read_pcd(path: &Path) -> Result<CloudFile, SensorError> {
+    use pcd_rs::{DataKind, DynReader, Field, PcdMeta};
+    let meta = PcdMeta::from_path(path)
+        .map_err(|e| SensorError::bad(path, format!("bad PCD header: {e}")))?;
+    if meta.num_points > MAX_POINTS {
+        return Err(SensorError::bad(
+            path,
+            format!(
+                "{} points declared, more than {MAX_POINTS}",
+                meta.num_points
+            ),
+        ));
+    }
+    let names: Vec<&str> = meta
+        .field_defs
+        .fields
+        .iter()
+        .map(|f| f.name.as_str())
+        .collect();
+    let find = |n: &str| names.iter().position(|&x| x == n);
+    let (Some(ix), Some(iy), Some(iz)) = (find("x"), find("y"), find("z")) else {
+        return Err(SensorError::bad(
+            path,
+            format!("no x, y, z fields (fields: {})", names.join(" ")),
+        ));
+    };
+    // Check the body's size against the header before the parser allocates for it.
+    let point_bytes: u64 = meta
+        .field_defs
+        .fields
+        .iter()
+        .map(|f| f.kind.byte_size() as u64 * f.count)
+        .sum();
+    let file_len = std::fs::metadata(path).map_err(io_err(path))?.len();
+    let body_needed = match meta.data {
+        DataKind::Ascii => meta.num_points, // at least a byte a point
+        DataKind::Binary => meta.num_points * point_bytes,
+        DataKind::BinaryCompressed => 8,
+    };
+    if body_needed > file_len {
+        return Err(SensorError::bad(
+            path,
+            format!(
+                "truncated: {} points declared, the file has {file_len} bytes",
+                meta.num_points
+            ),
+        ));
+    }
+    if meta.data == DataKind::BinaryCompressed {
+        let bytes = std::fs::read(path).map_err(io_err(path))?;
+        let header_end =
+            find_data_line_end(&bytes).ok_or_else(|| SensorError::bad(path, "no DATA line"))?;
+        let rest = &bytes[header_end..];
+        if rest.len() < 8 {
+            return Err(SensorError::bad(path, "truncated compressed data"));
+        }
+        let compressed = u32::from_le_bytes([rest[0], rest[1], rest[2], rest[3]]) as u64;
+        let uncompressed = u32::from_le_bytes([rest[4], rest[5], rest[6], rest[7]]) as u64;
+        if compressed + 8 > rest.len() as u64 || uncompressed != meta.num_points * point_bytes {
+            return Err(SensorError::bad(
+                path,
+                "compressed data sizes disagree with the header",
+            ));
+        }
+    }
+    let vp = &meta.viewpoint;
+    let viewpoint = {
+        let q = Quat::from_xyzw(vp.qx as f32, vp.qy as f32, vp.qz as f32, vp.qw as f32);
+        let t = Vec3::new(vp.tx as f32, vp.ty as f32, vp.tz as f32);
+        if !(q.is_finite() && t.is_finite()) || (q.length() - 1.0).abs() > 1e-3 {
+            return Err(SensorError::bad(
+                path,
+                "VIEWPOINT is not a position and a unit quaternion",
+            ));
+        }
+        Some(Pose::from_parts(t, q.normalize()))
+    };
+    let reader =
+        DynReader::open(path).map_err(|e| SensorError::bad(path, format!("bad PCD file: {e}")))?;
+    let scalar = |f: &Field| -> Option<f64> {
+        Some(match f {
+            Field::F32(v) => *v.first()? as f64,
+            Field::F64(v) => *v.first()?,
+            Field::I8(v) => *v.first()? as f64,
+            Field::I16(v) => *v.first()? as f64,
+            Field::I32(v) => *v.first()? as f64,
+            Field::I64(v) => *v.first()? as f64,
+            Field::U8(v) => *v.first()? as f64,
+            Field::U16(v) => *v.first()? as f64,
+            Field::U32(v) => *v.first()? as f64,
+            Field::U64(v) => *v.first()? as f64,
+        })
+    };
+    let mut points = Vec::with_capacity(meta.num_points.min(1 << 24) as usize);
+    let mut skipped = 0;
+    for (i, rec) in reader.enumerate() {
+        let rec = rec.map_err(|e| SensorError::bad(path, format!("point {i}: {e}")))?;
+        let get = |k: usize| rec.0.get(k).and_then(scalar);
+        match (get(ix), get(iy), get(iz)) {
+            (Some(x), Some(y), Some(z)) if x.is_finite() && y.is_finite() && z.is_finite() => {
+                points.push(Vec3::new(x as f32, y as f32, z as f32))
+            }
+            (Some(_), Some(_), Some(_)) => skipped += 1,
+            _ => {
+                return Err(SensorError::bad(
+                    path,
+                    format!("point {i} has no numeric x, y, z"),
+                ));
+            }
+        }
+    }
+    if (points.len() + skipped) as u64 != meta.num_points {
+        return Err(SensorError::bad(
+            path,
+            format!(
+                "{} points read, {} declared",
+                points.len() + skipped,
+                meta.num_points
+            ),
+        ));
+    }
+    Ok(CloudFile {
+        points,
+        viewpoint,
+        skipped,
+    })
+}
+
+/// Where the bytes after the `DATA ...` header line start.
+fn find_data_line_end(bytes: &[u8]) -> Option<usize> {
+    let mut start = 0;
+    while start < bytes.len() {
+        let end = bytes[start..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .map_or(bytes.len(), |p| start + p);
+        if bytes[start..end].starts_with(b"DATA") {
+            return Some((end + 1).min(bytes.len()));
+        }
+        start = end + 1;
+    }
+    None
+}
+
+fn read_ply(path: &Path) -> Result<CloudFile, SensorError> {
+    use ply_rs_bw::parser::Parser;
+    use ply_rs_bw::ply::{DefaultElement, Property};
+    let f = std::fs::File::open(path).map_err(io_err(path))?;
+    let mut r = std::io::BufReader::new(f);
+    let ply = Parser::<DefaultElement>::new()
+        .read_ply(&mut r)
+        .map_err(|e| SensorError::bad(path, format!("bad PLY file: {e}")))?;
+    let verts = ply
+        .payload
+        .get("vertex")
+        .ok_or_else(|| SensorError::bad(path, "no vertex element"))?;
+    let num = |p: Option<&Property>| -> Option<f64> {
+        Some(match p? {
+            Property::Float(x) => *x as f64,
+            Property::Double(x) => *x,
+            Property::Int(x) => *x as f64,
+            Property::UInt(x) => *x as f64,
+            Property::Short(x) => *x as f64,
+            Property::UShort(x) => *x as f64,
+            Property::Char(x) => *x as f64,
+            Property::UChar(x) => *x as f64,
+            _ => return None,
+        })
+    };
+    let mut points = Vec::with_capacity(verts.len());
+    let mut skipped = 0;
+    for (i, v) in verts.iter().enumerate() {
+        match (num(v.get("x")), num(v.get("y")), num(v.get("z"))) {
+            (Some(x), Some(y), Some(z)) if x.is_finite() && y.is_finite() && z.is_finite() => {
+                points.push(Vec3::new(x as f32, y as f32, z as f32))
+            }
+            (Some(_), Some(_), Some(_)) => skipped += 1,
+            _ => {
+                return Err(SensorError::bad(
+                    path,
+                    format!("vertex {i} has no numeric x, y, z"),
+                ));
+            }
+        }
+    }
+    Ok(CloudFile {
+        points,
+        viewpoint: None,
+        skipped,
+    })
+}
+
+/// Writes `points` as a binary PCD v0.7 file (fields `x y z`, `VIEWPOINT` from
+/// `viewpoint`), atomically.
+pub fn write_pcd(path: &Path, points: &[Vec3], viewpoint: &Pose) -> Result<(), SensorError> {
+    let t = viewpoint.translation;
+    let q = viewpoint.rotation;
+    let mut bytes = format!(
+        "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH {}\nHEIGHT 1\nVIEWPOINT {} {} {} {} {} {} {}\nPOINTS {}\nDATA binary\n",
+        points.len(),
+        t.x,
+        t.y,
+        t.z,
+        q.w,
+        q.x,
+        q.y,
+        q.z,
+        points.len()
+    )
+    .into_bytes();
+    for p in points {
+        for c in p.to_array() {
+            bytes.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    write_atomic(path, &bytes)
+}
+
+/// Reads a 16-bit greyscale PNG of depths in units of `depth_scale_m` metres (0.001 for
+/// millimetres; 0 = no return), checked against `intrinsics`.
+pub fn read_depth_png(
+    path: &Path,
+    intrinsics: &Intrinsics,
+    depth_scale_m: f32,
+) -> Result<DepthImage, SensorError> {
+    intrinsics.validate()?;
+    if !(depth_scale_m.is_finite() && depth_scale_m > 0.0) {
+        return Err(SensorError::Invalid(format!(
+            "depth scale must be positive, got {depth_scale_m}"
+        )));
+    }
+    let img = guarded(path, || {
+        let reader = image::ImageReader::open(path)
+            .map_err(io_err(path))?
+            .with_guessed_format()
+            .map_err(io_err(path))?;
+        reader
+            .decode()
+            .map_err(|e| SensorError::bad(path, format!("not a readable PNG: {e}")))
+    })?;
+    let image::DynamicImage::ImageLuma16(img) = img else {
+        return Err(SensorError::bad(
+            path,
+            format!(
+                "a depth image must be 16-bit greyscale, this is {:?}",
+                img.color()
+            ),
+        ));
+    };
+    if img.width() != intrinsics.width || img.height() != intrinsics.height {
+        return Err(SensorError::bad(
+            path,
+            format!(
+                "{} × {} pixels, the intrinsics say {} × {}",
+                img.width(),
+                img.height(),
+                intrinsics.width,
+                intrinsics.height
+            ),
+        ));
+    }
+    Ok(DepthImage {
+        intrinsics: *intrinsics,
+        depth_m: img
+            .pixels()
+            .map(|p| p.0[0] as f32 * depth_scale_m)
+            .collect(),
+    })
+}
+
+/// Writes a depth image as a 16-bit PNG in millimetres, atomically.
+pub fn write_depth_png(path: &Path, image: &DepthImage) -> Result<(), SensorError> {
+    let i = image.intrinsics;
+    let data: Vec<u16> = image
+        .depth_m
+        .iter()
+        .map(|&d| (d * 1000.0).round().clamp(0.0, 65535.0) as u16)
+        .collect();
+    let buf = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(i.width, i.height, data)
+        .ok_or_else(|| {
+        SensorError::Invalid("depth image size does not match its intrinsics".into())
+    })?;
+    let mut bytes = Vec::new();
+    image::DynamicImage::ImageLuma16(buf)
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )
+        .map_err(|e| SensorError::Invalid(format!("PNG encoding failed: {e}")))?;
+    write_atomic(path, &bytes)
+}
+
+/// Reads a JSON file into `T`, naming the file in errors.
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, SensorError> {
+    let text = std::fs::read_to_string(path).map_err(io_err(path))?;
+    serde_json::from_str(&text).map_err(|e| SensorError::bad(path, format!("{e}")))
+}
+
+/// Reads intrinsics JSON (`{"width", "height", "fx", "fy", "cx", "cy"}`), validated.
+pub fn read_intrinsics(path: &Path) -> Result<Intrinsics, SensorError> {
+    let i: Intrinsics = read_json(path)?;
+    i.validate()
+        .map_err(|e| SensorError::bad(path, e.to_string()))?;
+    Ok(i)
+}
+
+/// Reads a pose JSON (`{"position", "orientation"}`), validated.
+pub fn read_pose(path: &Path) -> Result<Pose, SensorError> {
+    let p: PoseJson = read_json(path)?;
+    p.to_pose().map_err(|e| SensorError::bad(path, e))
+}
+
+/// Writes `value` as pretty JSON, atomically.
+pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), SensorError> {
+    let bytes =
+        serde_json::to_vec_pretty(value).map_err(|e| SensorError::Invalid(e.to_string()))?;
+    write_atomic(path, &bytes)
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SensorError> {
+    let name = path
+        .file_name()
+        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
+    let r = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if r.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    r.map_err(io_err(path))
+}
