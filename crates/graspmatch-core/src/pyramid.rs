@@ -91,7 +91,102 @@ fn fits(levels: &[TriGrid], spec: &GridSpec) -> bool {
 }
 
 /// Downsamples `fine` to `n_c` cells a side by the paper's rule (see the module doc).
+///
+/// Separable and bit-parallel: "any fine cell occupied" and "any fine cell not empty" are
+/// OR-reductions, done along x with per-byte lookup tables (eight fine cells of a row at a
+/// time), then along y and z over whole coarse rows. Coarse cells are occupied where the
+/// first is set, empty where the second is not.
 pub fn downsample(fine: &TriGrid, n_c: usize) -> TriGrid {
+    let n_f = fine.n();
+    if n_c > 64 || n_f > 256 {
+        return downsample_cellwise(fine, n_c);
+    }
+    let map: Vec<usize> = (0..n_f).map(|f| coarse_index(f, n_f, n_c)).collect();
+    // lut[b][byte]: coarse x bits touched by the set bits of fine byte `b` of a row.
+    let bytes_per_row = n_f.div_ceil(8);
+    let mut lut = vec![[0u64; 256]; bytes_per_row];
+    for (b, table) in lut.iter_mut().enumerate() {
+        for (v, entry) in table.iter_mut().enumerate() {
+            let mut m = 0u64;
+            for bit in 0..8 {
+                let f = 8 * b + bit;
+                if f < n_f && v >> bit & 1 == 1 {
+                    m |= 1 << map[f];
+                }
+            }
+            *entry = m;
+        }
+    }
+    let occ = fine.occupied_words();
+    let emp = fine.empty_words();
+    // The n_f bits of fine row (j, k) of `words`, as a u64 / u128 / u256 chunked into bytes.
+    let row_bits = |words: &[u64], row: usize, negate: bool, out: &mut [u8]| {
+        let start = row * n_f;
+        for (b, byte) in out.iter_mut().enumerate() {
+            let bit = start + 8 * b;
+            let (w, o) = (bit / 64, bit % 64);
+            let mut v = words[w] >> o;
+            if o > 56 && w + 1 < words.len() {
+                v |= words[w + 1] << (64 - o);
+            }
+            let mut x = (v & 0xff) as u8;
+            if negate {
+                x = !x;
+            }
+            let valid = (n_f - 8 * b).min(8);
+            if valid < 8 {
+                x &= (1u8 << valid) - 1;
+            }
+            *byte = x;
+        }
+    };
+    // Coarse rows indexed (cj, ck), each a u64 of n_c bits.
+    let mut any_occ = vec![0u64; n_c * n_c];
+    let mut not_empty = vec![0u64; n_c * n_c];
+    let mut buf = vec![0u8; bytes_per_row];
+    for k in 0..n_f {
+        for j in 0..n_f {
+            let row = j + n_f * k;
+            let dst = map[j] + n_c * map[k];
+            row_bits(occ, row, false, &mut buf);
+            any_occ[dst] |= buf
+                .iter()
+                .enumerate()
+                .fold(0, |m, (b, &x)| m | lut[b][x as usize]);
+            row_bits(emp, row, true, &mut buf);
+            not_empty[dst] |= buf
+                .iter()
+                .enumerate()
+                .fold(0, |m, (b, &x)| m | lut[b][x as usize]);
+        }
+    }
+    let wc = words_for(n_c);
+    let mut words = vec![0u64; 2 * wc];
+    let full = if n_c == 64 {
+        u64::MAX
+    } else {
+        (1u64 << n_c) - 1
+    };
+    for r in 0..n_c * n_c {
+        let o = any_occ[r];
+        let e = !not_empty[r] & full & !o;
+        let start = r * n_c;
+        for (bits, base) in [(o, 0usize), (e, wc)] {
+            if bits == 0 {
+                continue;
+            }
+            let (w, off) = (start / 64, start % 64);
+            words[base + w] |= bits << off;
+            if off + n_c > 64 {
+                words[base + w + 1] |= bits >> (64 - off);
+            }
+        }
+    }
+    TriGrid::from_raw(n_c, words)
+}
+
+/// [`downsample`] cell by cell (for sizes the bit-parallel path does not cover).
+pub fn downsample_cellwise(fine: &TriGrid, n_c: usize) -> TriGrid {
     let n_f = fine.n();
     let map: Vec<usize> = (0..n_f).map(|f| coarse_index(f, n_f, n_c)).collect();
     let wc = words_for(n_c);

@@ -52,7 +52,7 @@ pub enum View {
 /// about a VGA depth camera's pixel).
 pub const CLOUD_ANGULAR_RESOLUTION_RAD: f32 = 0.1 * std::f32::consts::PI / 180.0;
 /// Size of the buckets of the spatial index of returns, metres.
-const BUCKET_M: f32 = 0.05;
+const BUCKET_M: f32 = 0.02;
 
 #[derive(Debug, Clone)]
 enum Projector {
@@ -71,12 +71,36 @@ enum Projector {
     },
 }
 
+/// A fast hash for bucket keys (three small integers): SipHash's protection against
+/// adversarial keys is not needed here, its cost is.
+#[derive(Debug, Clone, Copy, Default)]
+struct KeyHasher(u64);
+
+impl std::hash::Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0.rotate_left(5) ^ b as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        }
+    }
+    fn write_u64(&mut self, i: u64) {
+        // Multiply to mix every input bit into the high bits, then fold them down: the
+        // table indexes by the low bits.
+        let h = (i ^ (i >> 29)).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        self.0 = h ^ (h >> 32);
+    }
+}
+
+type Buckets = HashMap<u64, Vec<u32>, std::hash::BuildHasherDefault<KeyHasher>>;
+
 #[derive(Debug, Clone)]
 struct Prepared {
     projector: Projector,
     origin: Vec3,
     points: Vec<Vec3>,
-    buckets: HashMap<[i32; 3], Vec<u32>>,
+    buckets: Buckets,
 }
 
 /// Views prepared for extracting many grasp grids.
@@ -86,12 +110,21 @@ pub struct Observations {
     margin_cells: f32,
 }
 
-fn bucket_of(p: Vec3) -> [i32; 3] {
-    [
-        (p.x / BUCKET_M).floor() as i32,
-        (p.y / BUCKET_M).floor() as i32,
-        (p.z / BUCKET_M).floor() as i32,
-    ]
+/// The bucket of `p`, its three integer coordinates packed in a `u64` (21 bits each:
+/// ±20 km at 2 cm buckets).
+fn bucket_of(p: Vec3) -> u64 {
+    let [x, y, z] = bucket_coords(p);
+    key(x, y, z)
+}
+
+fn key(x: i32, y: i32, z: i32) -> u64 {
+    let m = (1u64 << 21) - 1;
+    ((x as u64 & m) << 42) | ((y as u64 & m) << 21) | (z as u64 & m)
+}
+
+fn bucket_coords(p: Vec3) -> [i32; 3] {
+    let b = (p / BUCKET_M).floor();
+    [b.x as i32, b.y as i32, b.z as i32]
 }
 
 impl Observations {
@@ -138,9 +171,11 @@ impl Observations {
         let margin = self.margin_cells * cell;
         let mut fused: Option<TriGrid> = None;
         for v in &self.views {
-            let mut g = TriGrid::unknown(n);
-            free_cells(v, world_from_gripper, spec, margin, &mut g);
-            occupied_cells(v, world_from_gripper, spec, &mut g);
+            let mut words = vec![0u64; 2 * graspmatch_core::words_for(n)];
+            let half = words.len() / 2;
+            free_cells(v, world_from_gripper, spec, margin, &mut words[half..]);
+            occupied_cells(v, world_from_gripper, spec, &mut words);
+            let g = TriGrid::from_words(n, words).unwrap_or_else(|_| TriGrid::unknown(n));
             match &mut fused {
                 None => fused = Some(g),
                 Some(f) => {
@@ -214,14 +249,18 @@ fn prepare(view: View) -> Result<Prepared, SensorError> {
                     i.height
                 )));
             }
-            let mut points = Vec::new();
-            for v in 0..i.height {
-                for u in 0..i.width {
-                    if let Some(p) = image.point(u, v) {
-                        points.push(world_from_camera.transform_point(p));
-                    }
-                }
-            }
+            use rayon::prelude::*;
+            let points: Vec<Vec3> = (0..i.height)
+                .into_par_iter()
+                .flat_map_iter(|v| {
+                    let image = &image;
+                    (0..i.width).filter_map(move |u| {
+                        image
+                            .point(u, v)
+                            .map(|p| world_from_camera.transform_point(p))
+                    })
+                })
+                .collect();
             let origin = world_from_camera.translation;
             (
                 Projector::Pinhole {
@@ -248,9 +287,12 @@ fn prepare(view: View) -> Result<Prepared, SensorError> {
     if points.is_empty() {
         return Err(SensorError::Invalid("a view has no valid return".into()));
     }
-    let mut buckets: HashMap<[i32; 3], Vec<u32>> = HashMap::new();
-    for (i, &p) in points.iter().enumerate() {
-        buckets.entry(bucket_of(p)).or_default().push(i as u32);
+    // Depth images find a grasp's returns through the image itself; clouds need an index.
+    let mut buckets: Buckets = HashMap::with_hasher(Default::default());
+    if matches!(projector, Projector::Spherical { .. }) {
+        for (i, &p) in points.iter().enumerate() {
+            buckets.entry(bucket_of(p)).or_default().push(i as u32);
+        }
     }
     Ok(Prepared {
         projector,
@@ -317,13 +359,14 @@ fn spherical(points: &[Vec3], origin: Vec3) -> Projector {
     }
 }
 
-/// Marks the cells this view saw through as empty.
+/// Sets the bits (in `empty`, one per cell in linear order) of the cells this view saw
+/// through.
 fn free_cells(
     v: &Prepared,
     world_from_gripper: &Pose,
     spec: &GridSpec,
     margin: f32,
-    g: &mut TriGrid,
+    empty: &mut [u64],
 ) {
     let n = spec.finest();
     let cell = spec.cell_size_m(0);
@@ -337,29 +380,45 @@ fn free_cells(
             image,
             camera_from_world,
         } => {
+            // Homogeneous pixel coordinates (fx x + cx z, fy y + cy z, z) are linear in the
+            // cell index, so each step along a row is three additions.
             let r = Mat3::from_quat(camera_from_world.rotation);
-            let base = camera_from_world.transform_point(base_w);
-            let (cx, cy, cz) = (r * dx, r * dy, r * dz);
             let intr = image.intrinsics;
-            let (w, h) = (intr.width as f32, intr.height as f32);
+            let k_mat = Mat3::from_cols(
+                Vec3::new(intr.fx, 0.0, 0.0),
+                Vec3::new(0.0, intr.fy, 0.0),
+                Vec3::new(intr.cx, intr.cy, 1.0),
+            );
+            let base = k_mat * camera_from_world.transform_point(base_w);
+            let (cx, cy, cz) = (k_mat * (r * dx), k_mat * (r * dy), k_mat * (r * dz));
+            let w = intr.width;
+            let (wf, hf) = (intr.width as f32, intr.height as f32);
+            let depth = &image.depth_m;
             let mut idx = 0;
             for k in 0..n {
                 for j in 0..n {
                     let mut p = base + cy * j as f32 + cz * k as f32;
+                    let mut bits = 0u64;
                     for _ in 0..n {
                         if p.z > 0.0 {
-                            let u = intr.fx * p.x / p.z + intr.cx;
-                            let vv = intr.fy * p.y / p.z + intr.cy;
-                            if u >= 0.0 && vv >= 0.0 && u < w && vv < h {
-                                let d =
-                                    image.depth_m[vv as usize * intr.width as usize + u as usize];
+                            let inv = 1.0 / p.z;
+                            let (u, v) = (p.x * inv, p.y * inv);
+                            if u >= 0.0 && v >= 0.0 && u < wf && v < hf {
+                                let d = depth[v as usize * w as usize + u as usize];
                                 if d > 0.0 && p.z < d - margin {
-                                    g.set_linear(idx, Cell::Empty);
+                                    bits |= 1 << (idx % 64);
                                 }
                             }
                         }
                         p += cx;
                         idx += 1;
+                        if idx % 64 == 0 {
+                            empty[idx / 64 - 1] |= bits;
+                            bits = 0;
+                        }
+                    }
+                    if idx % 64 != 0 {
+                        empty[idx / 64] |= bits;
                     }
                 }
             }
@@ -385,7 +444,7 @@ fn free_cells(
                         if a >= 0.0 && e >= 0.0 && (a as usize) < *width && (e as usize) < *height {
                             let r = range_m[e as usize * width + a as usize];
                             if r > 0.0 && p.length() < r - margin {
-                                g.set_linear(idx, Cell::Empty);
+                                empty[idx / 64] |= 1 << (idx % 64);
                             }
                         }
                         p += cx;
@@ -397,25 +456,107 @@ fn free_cells(
     }
 }
 
-/// Marks the cells holding a return of this view as occupied.
-fn occupied_cells(v: &Prepared, world_from_gripper: &Pose, spec: &GridSpec, g: &mut TriGrid) {
+/// Marks the cells holding a return of this view occupied (and not empty) in `words`
+/// (`[occupied | empty]`, one bit per cell).
+fn occupied_cells(v: &Prepared, world_from_gripper: &Pose, spec: &GridSpec, words: &mut [u64]) {
+    if let Projector::Pinhole {
+        image,
+        camera_from_world,
+    } = &v.projector
+    {
+        occupied_from_image(image, camera_from_world, world_from_gripper, spec, words);
+        return;
+    }
     let n = spec.finest();
+    let wn = words.len() / 2;
+    // Grid coordinates of a world point: (R^T (p - t) + L/2) n / L, as one affine map.
+    let to_cells =
+        Mat3::from_quat(world_from_gripper.rotation).transpose() * (n as f32 / spec.side_m());
+    let offset = Vec3::splat(0.5 * n as f32) - to_cells * world_from_gripper.translation;
     let reach = 0.5 * spec.side_m() * 3f32.sqrt();
     let c = world_from_gripper.translation;
-    let lo = bucket_of(c - Vec3::splat(reach));
-    let hi = bucket_of(c + Vec3::splat(reach));
+    let lo = bucket_coords(c - Vec3::splat(reach));
+    let hi = bucket_coords(c + Vec3::splat(reach));
     for bx in lo[0]..=hi[0] {
         for by in lo[1]..=hi[1] {
             for bz in lo[2]..=hi[2] {
-                let Some(ids) = v.buckets.get(&[bx, by, bz]) else {
+                let Some(ids) = v.buckets.get(&key(bx, by, bz)) else {
                     continue;
                 };
                 for &i in ids {
-                    let p = world_from_gripper.inverse_transform_point(v.points[i as usize]);
-                    if let Some([a, b, cc]) = spec.cell_of_point(0, p.to_array()) {
-                        g.set_linear(a + n * (b + n * cc), Cell::Occupied);
+                    let q = to_cells * v.points[i as usize] + offset;
+                    if q.min_element() >= 0.0 && q.max_element() < n as f32 {
+                        let idx = q.x as usize + n * (q.y as usize + n * q.z as usize);
+                        words[idx / 64] |= 1 << (idx % 64);
+                        words[wn + idx / 64] &= !(1 << (idx % 64));
                     }
                 }
+            }
+        }
+    }
+}
+
+/// [`occupied_cells`] for a depth image: the pixels inside the projection of the grid's
+/// cube, back-projected and binned.
+fn occupied_from_image(
+    image: &DepthImage,
+    camera_from_world: &Pose,
+    world_from_gripper: &Pose,
+    spec: &GridSpec,
+    words: &mut [u64],
+) {
+    let n = spec.finest();
+    let wn = words.len() / 2;
+    let intr = image.intrinsics;
+    let half = 0.5 * spec.side_m();
+    let camera_from_gripper = *camera_from_world * *world_from_gripper;
+    // The pixel rectangle holding the cube (the whole image if a corner is behind).
+    let (mut u0, mut u1, mut v0, mut v1) = (
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+    );
+    let mut behind = false;
+    for i in 0..8 {
+        let c = Vec3::new(
+            if i & 1 == 0 { -half } else { half },
+            if i & 2 == 0 { -half } else { half },
+            if i & 4 == 0 { -half } else { half },
+        );
+        let p = camera_from_gripper.transform_point(c);
+        if p.z <= 1e-6 {
+            behind = true;
+            break;
+        }
+        let (u, v) = (intr.fx * p.x / p.z + intr.cx, intr.fy * p.y / p.z + intr.cy);
+        u0 = u0.min(u);
+        u1 = u1.max(u);
+        v0 = v0.min(v);
+        v1 = v1.max(v);
+    }
+    let (w, h) = (intr.width as f32, intr.height as f32);
+    if behind {
+        (u0, u1, v0, v1) = (0.0, w - 1.0, 0.0, h - 1.0);
+    }
+    if u1 < 0.0 || v1 < 0.0 || u0 >= w || v0 >= h {
+        return;
+    }
+    let (ua, ub) = (u0.max(0.0) as u32, (u1.min(w - 1.0)) as u32);
+    let (va, vb) = (v0.max(0.0) as u32, (v1.min(h - 1.0)) as u32);
+    // Camera frame to cell coordinates.
+    let gripper_from_camera = camera_from_gripper.inverse();
+    let to_cells = Mat3::from_quat(gripper_from_camera.rotation) * (n as f32 / spec.side_m());
+    let offset =
+        Vec3::splat(0.5 * n as f32) + gripper_from_camera.translation * (n as f32 / spec.side_m());
+    for v in va..=vb {
+        for u in ua..=ub {
+            let Some(p) = image.point(u, v) else { continue };
+            let q = to_cells * p + offset;
+            if q.min_element() >= 0.0 && q.max_element() < n as f32 {
+                let idx = q.x as usize + n * (q.y as usize + n * q.z as usize);
+                words[idx / 64] |= 1 << (idx % 64);
+                words[wn + idx / 64] &= !(1 << (idx % 64));
             }
         }
     }

@@ -270,3 +270,221 @@ fn print_table(f: &MatchFigures, good: usize) {
         f.mean_neighbours
     );
 }
+
+/// The figures `bench extract --json` prints.
+#[derive(Debug, Serialize)]
+struct ExtractFigures {
+    grids: usize,
+    threads: usize,
+    returns: usize,
+    ms_prepare: f64,
+    ms_total: f64,
+    ms_reference: f64,
+    speedup_vs_reference: f64,
+    agreement_with_reference: f64,
+    db_grids: usize,
+    ms_evaluate: f64,
+}
+
+/// A simulated tabletop scene of generated objects, one 640x480 view, and `count`
+/// antipodal grasps on the objects.
+pub fn bench_scene(
+    count: usize,
+) -> anyhow::Result<(
+    graspmatch_sensor::View,
+    graspmatch_geometry::Pose,
+    Vec<crate::grasps_io::Grasp>,
+)> {
+    use glam::Vec3;
+    use graspmatch_geometry::Mesh;
+    use graspmatch_geometry::sampling::{SamplingParams, antipodal};
+    use graspmatch_sensor::simulate::{NoiseModel, SimScene};
+    use graspmatch_sensor::{Intrinsics, View, look_at};
+    use rand::SeedableRng;
+
+    let meshes = [
+        Mesh::cuboid(Vec3::new(0.02, 0.03, 0.05)),
+        Mesh::cylinder(0.03, 0.12, 48),
+        Mesh::sphere(0.035, 3),
+    ];
+    let placed = crate::scan_cmd::place_on_table(&meshes, 0.05)?;
+    let sim = SimScene::new(&placed, Some(0.0))?;
+    let camera = look_at(Vec3::new(0.6, -0.3, 0.5), Vec3::new(0.0, 0.0, 0.05));
+    let image = sim.render(&Intrinsics::vga(), &camera, &NoiseModel::kinect(), 1);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut grasps = Vec::with_capacity(count);
+    let all = sim.scene().mesh().clone();
+    let areas = all.area_table();
+    let gripper = Gripper::pr2();
+    let mut tries = 0;
+    while grasps.len() < count && tries < 100 * count {
+        tries += 1;
+        if let Some(pose) = antipodal(
+            &all,
+            &areas,
+            sim.scene(),
+            &gripper,
+            &SamplingParams::default(),
+            &mut rng,
+        ) {
+            grasps.push(crate::grasps_io::Grasp {
+                id: format!("g{}", grasps.len()),
+                pose,
+            });
+        }
+    }
+    Ok((
+        View::Depth {
+            image,
+            world_from_camera: camera,
+        },
+        camera,
+        grasps,
+    ))
+}
+
+/// Runs `bench extract`.
+pub fn run_extract(args: crate::cli::BenchExtractArgs) -> anyhow::Result<()> {
+    use graspmatch_sensor::{Observations, PoseJson, View};
+    let spec = graspmatch_core::GridSpec::zhang2011();
+    let (view, camera, grasps) = bench_scene(args.grasps.max(1))?;
+    let View::Depth { image, .. } = &view else {
+        bail!("internal error: the bench scene is a depth view")
+    };
+    let returns = image.depth_m.iter().filter(|&&d| d > 0.0).count();
+
+    let t = Instant::now();
+    let obs = Observations::new(vec![view.clone()])?;
+    let ms_prepare = t.elapsed().as_secs_f64() * 1e3;
+    let fast: Vec<Pyramid> = grasps
+        .par_iter()
+        .map(|g| Pyramid::from_finest(&spec, obs.extract(&g.pose, &spec)))
+        .collect::<Result<_, _>>()?;
+    let ms_total = t.elapsed().as_secs_f64() * 1e3;
+
+    let t = Instant::now();
+    let reference: Vec<Pyramid> = grasps
+        .par_iter()
+        .map(|g| Pyramid::from_finest(&spec, obs.extract_reference(&g.pose, &spec)))
+        .collect::<Result<_, _>>()?;
+    let ms_reference = t.elapsed().as_secs_f64() * 1e3 + ms_prepare;
+    let (mut same, mut known) = (0usize, 0usize);
+    for (a, b) in fast.iter().zip(&reference) {
+        for i in 0..a.finest().cell_count() {
+            let (x, y) = (a.finest().get_linear(i), b.finest().get_linear(i));
+            if x != graspmatch_core::Cell::Unknown || y != graspmatch_core::Cell::Unknown {
+                known += 1;
+                same += (x == y) as usize;
+            }
+        }
+    }
+
+    // `evaluate` end to end, as a separate process reading files.
+    let dir = std::env::temp_dir().join(format!("graspmatch-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let result = (|| -> anyhow::Result<(usize, f64)> {
+        graspmatch_sensor::io::write_depth_png(&dir.join("depth.png"), image)?;
+        graspmatch_sensor::io::write_json(&dir.join("intrinsics.json"), &image.intrinsics)?;
+        graspmatch_sensor::io::write_json(&dir.join("camera.json"), &PoseJson::from_pose(&camera))?;
+        let file = crate::grasps_io::GraspsFile {
+            frame: "world".into(),
+            grasps: grasps
+                .iter()
+                .map(|g| {
+                    let p = PoseJson::from_pose(&g.pose);
+                    crate::grasps_io::GraspRecord {
+                        id: g.id.clone(),
+                        position: p.position,
+                        orientation: p.orientation,
+                        score: None,
+                    }
+                })
+                .collect(),
+        };
+        graspmatch_sensor::io::write_json(&dir.join("grasps.json"), &file)?;
+        let db_path = match &args.db {
+            Some(p) => p.clone(),
+            None => {
+                let db = synthetic_db(&spec, args.db_grids.max(1), 1)?;
+                let entries = vec![graspmatch_db::EntryMeta::default(); db.len()];
+                let meta = graspmatch_db::DbMetadata::new(spec.clone(), Gripper::pr2());
+                let p = dir.join("synthetic.gmdb");
+                graspmatch_db::write(&p, &db, &entries, &meta)?;
+                p
+            }
+        };
+        let db_grids = graspmatch_db::Database::open(&db_path)?.len();
+        let exe = std::env::current_exe()?;
+        let s = |p: &std::path::Path| p.display().to_string();
+        let t = Instant::now();
+        let out = std::process::Command::new(exe)
+            .args([
+                "evaluate",
+                "--db",
+                &s(&db_path),
+                "--grasps",
+                &s(&dir.join("grasps.json")),
+            ])
+            .args([
+                "--depth",
+                &s(&dir.join("depth.png")),
+                "--intrinsics",
+                &s(&dir.join("intrinsics.json")),
+            ])
+            .args([
+                "--camera-pose",
+                &s(&dir.join("camera.json")),
+                "--out",
+                &s(&dir.join("scores.json")),
+            ])
+            .output()?;
+        let ms = t.elapsed().as_secs_f64() * 1e3;
+        if !out.status.success() {
+            bail!(
+                "evaluate failed: {}",
+                String::from_utf8_lossy(&out.stderr).trim()
+            );
+        }
+        Ok((db_grids, ms))
+    })();
+    let _ = std::fs::remove_dir_all(&dir);
+    let (db_grids, ms_evaluate) = result?;
+
+    let f = ExtractFigures {
+        grids: grasps.len(),
+        threads: rayon::current_num_threads(),
+        returns,
+        ms_prepare,
+        ms_total,
+        ms_reference,
+        speedup_vs_reference: ms_reference / ms_total,
+        agreement_with_reference: same as f64 / known.max(1) as f64,
+        db_grids,
+        ms_evaluate,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string(&f)?);
+    } else {
+        println!(
+            "graspmatch bench extract — one simulated 640x480 view ({} returns), {} grasps",
+            f.returns, f.grids
+        );
+        println!("  prepare the view           {:>9.1} ms", f.ms_prepare);
+        println!(
+            "  {} pyramids, fast path     {:>9.1} ms (incl. preparing), {} threads",
+            f.grids, f.ms_total, f.threads
+        );
+        println!(
+            "  {} pyramids, ray traversal {:>9.1} ms  (fast path {:.0}x faster, {:.2}% of known cells agree)",
+            f.grids,
+            f.ms_reference,
+            f.speedup_vs_reference,
+            100.0 * f.agreement_with_reference
+        );
+        println!(
+            "  evaluate end to end        {:>9.1} ms  (read files, extract, match against {} grids, write scores)",
+            f.ms_evaluate, f.db_grids
+        );
+    }
+    Ok(())
+}

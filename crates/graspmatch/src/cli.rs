@@ -32,6 +32,13 @@ pub enum Command {
     /// Write a PNG picture of one database grid (occupied cells as cubes, the gripper
     /// outlined), like the paper's Fig. 1(c, d).
     Render(RenderArgs),
+    /// Score the grasps of a grasps file from sensor data against a database.
+    Evaluate(EvaluateArgs),
+    /// Write the grid extracted from sensor data around one grasp (PLY of cells, PNG).
+    Grid(GridArgs),
+    /// Simulate a depth camera looking at meshes resting on a table: depth PNG,
+    /// intrinsics, camera pose and a PCD cloud.
+    Scan(ScanArgs),
     /// Inspect, check or merge database files.
     #[command(subcommand)]
     Db(DbCommand),
@@ -111,14 +118,122 @@ pub struct DbMergeArgs {
 pub enum BenchCommand {
     /// Matching speed against a database of synthetic solid-shape grids.
     Match(BenchMatchArgs),
+    /// Grid extraction speed: one simulated 640x480 view, many grasps; and `evaluate` end
+    /// to end.
+    Extract(BenchExtractArgs),
+}
+
+/// Arguments of `graspmatch bench extract`.
+#[derive(Debug, Args)]
+pub struct BenchExtractArgs {
+    /// Grasps to extract grids for.
+    #[arg(long, default_value_t = 100)]
+    pub grasps: usize,
+    /// A database for the end-to-end `evaluate` timing; without it, a synthetic one of
+    /// --db-grids grids.
+    #[arg(long)]
+    pub db: Option<PathBuf>,
+    /// Size of the synthetic database for the end-to-end timing.
+    #[arg(long, default_value_t = 13_225)]
+    pub db_grids: usize,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `graspmatch evaluate`.
+#[derive(Debug, Args)]
+pub struct EvaluateArgs {
+    /// The database file.
+    #[arg(long)]
+    pub db: PathBuf,
+    /// The grasps file.
+    #[arg(long)]
+    pub grasps: PathBuf,
+    /// Where to write the scores (default: standard output).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Refuse a database built for another gripper (a preset name or a file).
+    #[arg(long)]
+    pub gripper: Option<String>,
+    /// Matching mode.
+    #[arg(long, value_enum, default_value = "pruned")]
+    pub mode: ModeArg,
+    /// Sensor input.
+    #[command(flatten)]
+    pub sensor: crate::sensor_args::SensorArgs,
+    /// Matching parameters (default: those the database was built with).
+    #[command(flatten)]
+    pub source: ParamsSource,
+}
+
+/// `--mode`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum ModeArg {
+    /// The paper's hierarchical pruning.
+    Pruned,
+    /// Exact k nearest neighbours over the whole database.
+    Exhaustive,
+}
+
+/// Arguments of `graspmatch grid`.
+#[derive(Debug, Args)]
+pub struct GridArgs {
+    /// The grasps file.
+    #[arg(long)]
+    pub grasps: PathBuf,
+    /// The id of the grasp (default: the first).
+    #[arg(long)]
+    pub id: Option<String>,
+    /// A PLY file of the known cells' centres (gripper frame), coloured by state.
+    #[arg(long)]
+    pub out_ply: Option<PathBuf>,
+    /// A PNG picture of the grid (occupied red, unknown blue).
+    #[arg(long)]
+    pub out_png: Option<PathBuf>,
+    /// Gripper drawn in the picture (preset or file).
+    #[arg(long, default_value = "pr2")]
+    pub gripper: String,
+    /// Sensor input.
+    #[command(flatten)]
+    pub sensor: crate::sensor_args::SensorArgs,
+    /// Grid spec.
+    #[command(flatten)]
+    pub source: ParamsSource,
+}
+
+/// Arguments of `graspmatch scan`.
+#[derive(Debug, Args)]
+pub struct ScanArgs {
+    /// Meshes to place on the table, each in its most probable resting pose.
+    #[arg(long, required = true, num_args = 1..)]
+    pub objects: Vec<PathBuf>,
+    /// Factor from the mesh files' units to metres.
+    #[arg(long, default_value_t = 1.0)]
+    pub scale: f32,
+    /// Where the camera is, x,y,z in the table frame (the table is z = 0).
+    #[arg(long, default_value = "0.6,-0.3,0.5", value_parser = crate::sensor_args::parse_vec3_arg)]
+    pub eye: glam::Vec3,
+    /// What it looks at.
+    #[arg(long, default_value = "0,0,0.05", value_parser = crate::sensor_args::parse_vec3_arg)]
+    pub target: glam::Vec3,
+    /// Noise model: none, kinect or stereo.
+    #[arg(long, default_value = "kinect")]
+    pub noise: String,
+    /// Seed of the noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Folder to write depth.png, intrinsics.json, camera_pose.json and cloud.pcd into.
+    #[arg(long)]
+    pub out_dir: PathBuf,
 }
 
 /// Where matching parameters come from.
 #[derive(Debug, Args, Clone)]
 pub struct ParamsSource {
-    /// A preset: zhang2011 (default) or zhang2011-20cm.
-    #[arg(long, default_value = "zhang2011", conflicts_with = "params")]
-    pub preset: String,
+    /// A preset: zhang2011 (the default) or zhang2011-20cm.
+    #[arg(long, conflicts_with = "params")]
+    pub preset: Option<String>,
     /// A TOML file of matching parameters; unset fields keep the zhang2011 values.
     #[arg(long, value_name = "TOML")]
     pub params: Option<PathBuf>,

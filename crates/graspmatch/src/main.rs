@@ -6,10 +6,15 @@ mod bench;
 mod build_db;
 mod cli;
 mod db_cmd;
+mod evaluate;
+mod grasps_io;
+mod grid_cmd;
 mod gripper_arg;
 mod params;
 mod progress;
 mod render_cmd;
+mod scan_cmd;
+mod sensor_args;
 
 use std::process::ExitCode;
 
@@ -84,5 +89,9 @@ fn run(cli: cli::Cli) -> anyhow::Result<()> {
         cli::Command::BuildDb(args) => build_db::run(args),
         cli::Command::Db(cmd) => db_cmd::run(cmd),
         cli::Command::Render(args) => render_cmd::run(args),
+        cli::Command::Evaluate(args) => evaluate::run(args),
+        cli::Command::Grid(args) => grid_cmd::run(args),
+        cli::Command::Scan(args) => scan_cmd::run(args),
+        cli::Command::Bench(cli::BenchCommand::Extract(args)) => bench::run_extract(args),
     }
 }

@@ -18,14 +18,16 @@ pub fn load(source: &ParamsSource) -> anyhow::Result<MatchConfig> {
                 .validated()
                 .with_context(|| format!("{}", path.display()))?
         }
-        None => match MatchConfig::preset(&source.preset) {
-            Some(c) => c.validated()?,
-            None => bail!(
-                "unknown preset '{}' (known: {})",
-                source.preset,
-                MatchConfig::preset_names().join(", ")
-            ),
-        },
+        None => {
+            let name = source.preset.as_deref().unwrap_or("zhang2011");
+            match MatchConfig::preset(name) {
+                Some(c) => c.validated()?,
+                None => bail!(
+                    "unknown preset '{name}' (known: {})",
+                    MatchConfig::preset_names().join(", ")
+                ),
+            }
+        }
     };
     Ok(config)
 }
@@ -35,4 +37,25 @@ pub fn print(args: ParamsArgs) -> anyhow::Result<()> {
     let config = load(&args.source)?;
     print!("{}", toml::to_string(&config)?);
     Ok(())
+}
+
+/// The parameters for matching against `db`: those `source` names when it names any,
+/// else the ones recorded in the database at build time, else the preset `zhang2011`.
+pub fn load_for_db(
+    source: &ParamsSource,
+    db: &graspmatch_db::Database,
+) -> anyhow::Result<MatchConfig> {
+    if source.params.is_some() || source.preset.is_some() {
+        return load(source);
+    }
+    let recorded = db
+        .metadata()
+        .build
+        .get("matching")
+        .and_then(|v| serde_json::from_value::<MatchConfig>(v.clone()).ok())
+        .and_then(|c| c.validated().ok());
+    Ok(match recorded {
+        Some(c) => c,
+        None => MatchConfig::zhang2011().validated()?,
+    })
 }

@@ -108,6 +108,17 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn bit_parallel_downsampling_equals_cellwise(n_f in 2usize..90, frac in 0.05f64..0.95, k in kind(), seed: u64) {
+        let n_c = ((n_f as f64 * frac) as usize).clamp(1, n_f - 1);
+        let g = grid(n_f, k, seed);
+        prop_assert_eq!(downsample(&g, n_c), graspmatch_core::pyramid::downsample_cellwise(&g, n_c));
+    }
+}
+
 /// A small random matching setup on a 12/7/5/3 grid.
 fn small_setup(db_kinds: &[(Kind, u64, bool)], config: &MatchConfig) -> GridDatabase {
     let spec = config.spec().expect("spec");

@@ -1,0 +1,85 @@
+//! `graspmatch scan`: a simulated depth camera looking at meshes on a table.
+
+use anyhow::{Context, bail};
+use glam::Vec3;
+use graspmatch_geometry::Mesh;
+use graspmatch_geometry::stable::stable_poses;
+use graspmatch_sensor::io::{write_depth_png, write_json, write_pcd};
+use graspmatch_sensor::simulate::{NoiseModel, SimScene};
+use graspmatch_sensor::{Intrinsics, PoseJson, look_at};
+
+use crate::cli::ScanArgs;
+
+/// Places `meshes` on the table `z = 0`, each in its most probable resting pose, side by
+/// side along `y` with `gap_m` between their bounds, centred on the origin.
+pub fn place_on_table(meshes: &[Mesh], gap_m: f32) -> anyhow::Result<Vec<Mesh>> {
+    let mut placed = Vec::new();
+    for m in meshes {
+        let pose = stable_poses(m, 1, 0.0)?
+            .first()
+            .map(|p| p.table_from_object)
+            .context("no resting pose")?;
+        placed.push(m.transformed(|v| pose.transform_point(v)));
+    }
+    let widths: Vec<f32> = placed
+        .iter()
+        .map(|m| m.bounds().1.y - m.bounds().0.y)
+        .collect();
+    let total: f32 = widths.iter().sum::<f32>() + gap_m * (placed.len().saturating_sub(1)) as f32;
+    let mut y = -0.5 * total;
+    for (m, w) in placed.iter_mut().zip(&widths) {
+        let (lo, hi) = m.bounds();
+        let shift = Vec3::new(-0.5 * (lo.x + hi.x), y - lo.y, 0.0);
+        *m = m.translated(shift);
+        y += w + gap_m;
+    }
+    Ok(placed)
+}
+
+/// The noise model named `name`.
+pub fn noise_model(name: &str) -> anyhow::Result<NoiseModel> {
+    Ok(match name {
+        "none" => NoiseModel::none(),
+        "kinect" => NoiseModel::kinect(),
+        "stereo" => NoiseModel::stereo(),
+        _ => bail!("unknown noise model '{name}' (none, kinect, stereo)"),
+    })
+}
+
+/// Runs `scan`.
+pub fn run(args: ScanArgs) -> anyhow::Result<()> {
+    let noise = noise_model(&args.noise)?;
+    let meshes = args
+        .objects
+        .iter()
+        .map(|p| Mesh::load(p, args.scale))
+        .collect::<Result<Vec<_>, _>>()?;
+    let placed = place_on_table(&meshes, 0.05)?;
+    let sim = SimScene::new(&placed, Some(0.0))?;
+    let intrinsics = Intrinsics::vga();
+    if (args.eye - args.target).length() < 1e-3 {
+        bail!("--eye and --target must differ");
+    }
+    let camera = look_at(args.eye, args.target);
+    let image = sim.render(&intrinsics, &camera, &noise, args.seed);
+    std::fs::create_dir_all(&args.out_dir).with_context(|| args.out_dir.display().to_string())?;
+    let d = &args.out_dir;
+    write_depth_png(&d.join("depth.png"), &image)?;
+    write_json(&d.join("intrinsics.json"), &intrinsics)?;
+    write_json(&d.join("camera_pose.json"), &PoseJson::from_pose(&camera))?;
+    let mut points = Vec::new();
+    for v in 0..intrinsics.height {
+        for u in 0..intrinsics.width {
+            if let Some(p) = image.point(u, v) {
+                points.push(camera.transform_point(p));
+            }
+        }
+    }
+    write_pcd(&d.join("cloud.pcd"), &points, &camera)?;
+    let returns = image.depth_m.iter().filter(|&&x| x > 0.0).count();
+    println!(
+        "wrote depth.png, intrinsics.json, camera_pose.json and cloud.pcd ({returns} returns) to {}",
+        d.display()
+    );
+    Ok(())
+}
