@@ -76,9 +76,17 @@ pub fn run(args: ScanArgs) -> anyhow::Result<()> {
         }
     }
     write_pcd(&d.join("cloud.pcd"), &points, &camera)?;
+    let scene = serde_json::json!({
+        "table_z": 0.0,
+        "objects": args.objects.iter().zip(&placed).map(|(p, m)| {
+            let (lo, hi) = m.bounds();
+            serde_json::json!({"file": p.display().to_string(), "bounds_min": lo.to_array(), "bounds_max": hi.to_array()})
+        }).collect::<Vec<_>>(),
+    });
+    write_json(&d.join("scene.json"), &scene)?;
     let returns = image.depth_m.iter().filter(|&&x| x > 0.0).count();
     println!(
-        "wrote depth.png, intrinsics.json, camera_pose.json and cloud.pcd ({returns} returns) to {}",
+        "wrote depth.png, intrinsics.json, camera_pose.json, cloud.pcd ({returns} returns) and scene.json to {}",
         d.display()
     );
     Ok(())

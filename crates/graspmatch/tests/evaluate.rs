@@ -1,0 +1,300 @@
+//! `scan`, `evaluate` and `grid` end to end on generated meshes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use glam::Vec3;
+use graspmatch_geometry::Mesh;
+
+fn graspmatch(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_graspmatch"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("graspmatch-eval-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+fn ok(o: &Output) -> String {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A database of a box and a can, and a simulated scan of the box alone on the table.
+fn setup(name: &str) -> (PathBuf, PathBuf) {
+    let d = dir(name);
+    let objs = d.join("objects");
+    std::fs::create_dir_all(&objs).expect("dir");
+    Mesh::cuboid(Vec3::new(0.02, 0.03, 0.05))
+        .write_stl(&objs.join("box.stl"))
+        .expect("write");
+    Mesh::cylinder(0.025, 0.1, 32)
+        .write_stl(&objs.join("can.stl"))
+        .expect("write");
+    let db = d.join("db.gmdb");
+    ok(&graspmatch(&[
+        "build-db",
+        "--objects",
+        s(&objs),
+        "--out",
+        s(&db),
+        "--good",
+        "20",
+        "--bad",
+        "18",
+        "--colliding",
+        "4",
+        "--max-candidates",
+        "800",
+    ]));
+    let scan = d.join("scan");
+    ok(&graspmatch(&[
+        "scan",
+        "--objects",
+        s(&objs.join("box.stl")),
+        "--noise",
+        "none",
+        "--out-dir",
+        s(&scan),
+    ]));
+    (db, scan)
+}
+
+fn grasps_file(d: &Path, body: &str) -> PathBuf {
+    let p = d.join(format!("grasps-{}.json", body.len()));
+    std::fs::write(&p, body).expect("write");
+    p
+}
+
+const GRASPS: &str = r#"{"frame": "world", "grasps": [
+  {"id": "top", "position": [0.0, 0.0, 0.03], "orientation": [0.0, 0.70710678, 0.0, 0.70710678]},
+  {"id": "below-table", "position": [0.0, 0.0, -0.4], "orientation": [0, 0, 0, 1]},
+  {"id": "air", "position": [0.3, 0.3, 0.3], "orientation": [0, 0, 0, 1]}
+]}"#;
+
+#[test]
+fn evaluate_scores_every_grasp_in_order_from_depth_or_cloud() {
+    let (db, scan) = setup("main");
+    let g = grasps_file(&scan, GRASPS);
+    let depth = [
+        "--depth",
+        &s(&scan.join("depth.png")).to_string(),
+        "--intrinsics",
+        &s(&scan.join("intrinsics.json")).to_string(),
+        "--camera-pose",
+        &s(&scan.join("camera_pose.json")).to_string(),
+    ]
+    .map(String::from);
+    let mut args: Vec<String> = ["evaluate", "--db", s(&db), "--grasps", s(&g)]
+        .map(String::from)
+        .to_vec();
+    args.extend(depth.iter().cloned());
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = ok(&graspmatch(&a));
+    let v: serde_json::Value = serde_json::from_str(&out).expect("scores JSON");
+    let scores = v["scores"].as_array().expect("scores");
+    let ids: Vec<&str> = scores
+        .iter()
+        .map(|x| x["id"].as_str().expect("id"))
+        .collect();
+    assert_eq!(ids, ["top", "below-table", "air"]);
+    for x in scores {
+        let sc = x["score"].as_f64().expect("score");
+        assert!((0.0..=1.0).contains(&sc));
+        assert!(x["known_fraction"].as_f64().is_some() && x["neighbours"].as_u64().is_some());
+    }
+    assert_eq!(scores[1]["status"], "all_unknown");
+    assert_eq!(scores[1]["score"], 0.5);
+    assert!(
+        scores[0]["known_fraction"].as_f64().expect("f") > 0.2,
+        "{}",
+        scores[0]
+    );
+    // The same answer twice, and to a file.
+    let outf = scan.join("scores.json");
+    let mut b = a.clone();
+    b.extend(["--out", s(&outf)]);
+    ok(&graspmatch(&b));
+    let again: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&outf).expect("read")).expect("json");
+    assert_eq!(again, v);
+    // The cloud written by the scan (its VIEWPOINT is the camera) gives a result too.
+    let o = graspmatch(&[
+        "evaluate",
+        "--db",
+        s(&db),
+        "--grasps",
+        s(&g),
+        "--cloud",
+        s(&scan.join("cloud.pcd")),
+    ]);
+    let c: serde_json::Value = serde_json::from_str(&ok(&o)).expect("json");
+    assert_eq!(c["scores"][1]["status"], "all_unknown");
+    let kf = |x: &serde_json::Value| x["scores"][0]["known_fraction"].as_f64().expect("f");
+    assert!(
+        (kf(&c) - kf(&v)).abs() < 0.1,
+        "cloud {} vs depth {}",
+        kf(&c),
+        kf(&v)
+    );
+    // Exhaustive mode runs too.
+    let mut e = a.clone();
+    e.extend(["--mode", "exhaustive"]);
+    let ex: serde_json::Value = serde_json::from_str(&ok(&graspmatch(&e))).expect("json");
+    assert_eq!(ex["scores"][0]["status"], "matched");
+}
+
+#[test]
+fn grid_writes_a_ply_and_a_png() {
+    let (_, scan) = setup("grid");
+    let g = grasps_file(&scan, GRASPS);
+    let ply = scan.join("top.ply");
+    let png = scan.join("top.png");
+    let out = ok(&graspmatch(&[
+        "grid",
+        "--grasps",
+        s(&g),
+        "--id",
+        "top",
+        "--out-ply",
+        s(&ply),
+        "--out-png",
+        s(&png),
+        "--cloud",
+        s(&scan.join("cloud.pcd")),
+    ]));
+    assert!(out.contains("occupied"), "{out}");
+    let text = std::fs::read_to_string(&ply).expect("ply");
+    assert!(text.contains("element vertex 64000"));
+    assert!(image::open(&png).is_ok());
+    let o = graspmatch(&[
+        "grid",
+        "--grasps",
+        s(&g),
+        "--id",
+        "nope",
+        "--out-png",
+        s(&png),
+        "--cloud",
+        s(&scan.join("cloud.pcd")),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn bad_evaluate_inputs_exit_2_with_one_line() {
+    let (db, scan) = setup("bad");
+    let cloud = scan.join("cloud.pcd");
+    let good = grasps_file(&scan, GRASPS);
+    let cases: Vec<(String, &str)> = vec![
+        (r#"{"grasps": [{"id": "a", "position": [0,0,0], "orientation": [0,0,0,1]}, {"id": "a", "position": [0,0,0], "orientation": [0,0,0,1]}]}"#.into(), "more than once"),
+        (r#"{"grasps": [{"id": "z", "position": [0,0,0], "orientation": [0,0,0,0]}]}"#.into(), "unit quaternion"),
+        (r#"{"grasps": [{"id": "n", "position": [0,0], "orientation": [0,0,0,1]}]}"#.into(), "grasps file"),
+        (r#"{"grasps": []}"#.into(), "no grasp"),
+        ("not json".into(), "grasps file"),
+    ];
+    for (body, needle) in cases {
+        let g = scan.join(format!("bad-{}.json", body.len()));
+        std::fs::write(&g, &body).expect("write");
+        let o = graspmatch(&[
+            "evaluate",
+            "--db",
+            s(&db),
+            "--grasps",
+            s(&g),
+            "--cloud",
+            s(&cloud),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{body}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle) && err.contains(s(&g)), "{body}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    }
+    // Another gripper or grid than the database's.
+    let o = graspmatch(&[
+        "evaluate",
+        "--db",
+        s(&db),
+        "--grasps",
+        s(&good),
+        "--cloud",
+        s(&cloud),
+        "--gripper",
+        "franka",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("franka"));
+    let o = graspmatch(&[
+        "evaluate",
+        "--db",
+        s(&db),
+        "--grasps",
+        s(&good),
+        "--cloud",
+        s(&cloud),
+        "--preset",
+        "zhang2011-20cm",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    // Depth flags without their partners, no sensor input, a cloud without a viewpoint.
+    let o = graspmatch(&[
+        "evaluate",
+        "--db",
+        s(&db),
+        "--grasps",
+        s(&good),
+        "--depth",
+        s(&scan.join("depth.png")),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = graspmatch(&["evaluate", "--db", s(&db), "--grasps", s(&good)]);
+    assert_eq!(o.status.code(), Some(2));
+    let ply = scan.join("noview.ply");
+    std::fs::write(&ply, "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0.1\n").expect("write");
+    let o = graspmatch(&[
+        "evaluate",
+        "--db",
+        s(&db),
+        "--grasps",
+        s(&good),
+        "--cloud",
+        s(&ply),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--viewpoint"));
+    let o = graspmatch(&[
+        "evaluate",
+        "--db",
+        s(&db),
+        "--grasps",
+        s(&good),
+        "--cloud",
+        s(&ply),
+        "--viewpoint",
+        "1,0,0.5",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Nothing written on failure.
+    let out = scan.join("never.json");
+    let o = graspmatch(&[
+        "evaluate",
+        "--db",
+        s(&db),
+        "--grasps",
+        s(&good),
+        "--cloud",
+        s(&ply),
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!out.exists());
+}
