@@ -86,11 +86,11 @@ fn evaluate_scores_every_grasp_in_order_from_depth_or_cloud() {
     let g = grasps_file(&scan, GRASPS);
     let depth = [
         "--depth",
-        &s(&scan.join("depth.png")).to_string(),
+        s(&scan.join("depth.png")),
         "--intrinsics",
-        &s(&scan.join("intrinsics.json")).to_string(),
+        s(&scan.join("intrinsics.json")),
         "--camera-pose",
-        &s(&scan.join("camera_pose.json")).to_string(),
+        s(&scan.join("camera_pose.json")),
     ]
     .map(String::from);
     let mut args: Vec<String> = ["evaluate", "--db", s(&db), "--grasps", s(&g)]
