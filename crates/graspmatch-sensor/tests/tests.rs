@@ -425,3 +425,58 @@ fn bad_sensor_files_are_refused_naming_them() {
         .is_err()
     );
 }
+
+#[test]
+fn compressed_pcd_with_extra_fields_and_big_endian_ply_are_read() {
+    use pcd_rs::{DataKind, DynRecord, Field, Schema, ValueKind, WriterInit};
+    let p = temp("compressed.pcd");
+    let schema: Schema = vec![
+        ("x".to_string(), ValueKind::F32, 1),
+        ("y".to_string(), ValueKind::F32, 1),
+        ("z".to_string(), ValueKind::F32, 1),
+        ("intensity".to_string(), ValueKind::U8, 1),
+    ]
+    .into_iter()
+    .collect();
+    let mut w = WriterInit {
+        width: 3,
+        height: 1,
+        viewpoint: Default::default(),
+        data_kind: DataKind::BinaryCompressed,
+        schema: Some(schema),
+        version: None,
+    }
+    .create::<DynRecord, _>(&p)
+    .expect("writer");
+    for (x, y, z) in [(0.1f32, 0.2, 0.3), (f32::NAN, 0.0, 0.0), (1.0, 2.0, 3.0)] {
+        w.push(&DynRecord(vec![
+            Field::F32(vec![x]),
+            Field::F32(vec![y]),
+            Field::F32(vec![z]),
+            Field::U8(vec![7]),
+        ]))
+        .expect("push");
+    }
+    w.finish().expect("finish");
+    let c = read_cloud(&p).expect("compressed PCD");
+    assert_eq!(
+        c.points,
+        vec![Vec3::new(0.1, 0.2, 0.3), Vec3::new(1.0, 2.0, 3.0)]
+    );
+    assert_eq!(c.skipped, 1);
+    assert!(c.viewpoint.expect("default viewpoint").translation.length() < 1e-9);
+
+    let ply = temp("be.ply");
+    let mut bytes = b"ply\nformat binary_big_endian 1.0\nelement vertex 2\nproperty double x\nproperty double y\nproperty double z\nproperty uchar red\nend_header\n".to_vec();
+    for v in [[0.5f64, -0.25, 2.0], [1.0, 1.0, 1.0]] {
+        for c in v {
+            bytes.extend_from_slice(&c.to_be_bytes());
+        }
+        bytes.push(200);
+    }
+    std::fs::write(&ply, bytes).expect("write");
+    assert_eq!(
+        read_cloud(&ply).expect("big endian PLY").points,
+        vec![Vec3::new(0.5, -0.25, 2.0), Vec3::ONE]
+    );
+}
