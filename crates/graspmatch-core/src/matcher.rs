@@ -268,6 +268,18 @@ impl<'a> Matcher<'a> {
 
     /// Scores one query in `mode`.
     pub fn evaluate_with(&self, q: &Pyramid, mode: MatchMode) -> Result<Evaluation, CoreError> {
+        self.evaluate_excluding(q, mode, 0..0)
+    }
+
+    /// Scores one query in `mode` as if the entries `excluded` (a range of indices, e.g. one
+    /// grasp, or every grasp of one object) were not in the database: the leave-one-out
+    /// protocols of the experiments.
+    pub fn evaluate_excluding(
+        &self,
+        q: &Pyramid,
+        mode: MatchMode,
+        excluded: std::ops::Range<u32>,
+    ) -> Result<Evaluation, CoreError> {
         self.check_query(q)?;
         let known_fraction = q.finest().known_fraction();
         let fallback = |status| Evaluation {
@@ -281,8 +293,10 @@ impl<'a> Matcher<'a> {
             return Ok(fallback(Status::AllUnknown));
         }
         let pool = match mode {
-            MatchMode::Pruned => self.pruned_pool(q),
-            MatchMode::Exhaustive => self.exhaustive_pool(q, self.config.neighbours()),
+            MatchMode::Pruned => self.pruned_pool_excluding(q, excluded),
+            MatchMode::Exhaustive => {
+                self.exhaustive_pool_excluding(q, self.config.neighbours(), excluded)
+            }
         };
         if pool.is_empty() {
             return Ok(fallback(Status::NoMatch));
@@ -325,8 +339,18 @@ impl<'a> Matcher<'a> {
     /// The pruned neighbour pool of `q`: `(entry, d)` nearest first. `q` must have the
     /// database's shape.
     pub fn pruned_pool(&self, q: &Pyramid) -> Vec<(u32, f64)> {
+        self.pruned_pool_excluding(q, 0..0)
+    }
+
+    /// [`pruned_pool`](Self::pruned_pool) without the entries in `excluded`.
+    pub fn pruned_pool_excluding(
+        &self,
+        q: &Pyramid,
+        excluded: std::ops::Range<u32>,
+    ) -> Vec<(u32, f64)> {
         let levels = self.config.levels.len();
         let mut cands: Vec<Candidate> = (0..self.db.len() as u32)
+            .filter(|e| !excluded.contains(e))
             .map(|entry| Candidate {
                 entry,
                 running: 0.0,
@@ -391,8 +415,21 @@ impl<'a> Matcher<'a> {
     /// The exact `k` nearest entries by total distance `d`, no limits: `(entry, d)` nearest
     /// first.
     pub fn exhaustive_pool(&self, q: &Pyramid, k: usize) -> Vec<(u32, f64)> {
+        self.exhaustive_pool_excluding(q, k, 0..0)
+    }
+
+    /// [`exhaustive_pool`](Self::exhaustive_pool) without the entries in `excluded`.
+    pub fn exhaustive_pool_excluding(
+        &self,
+        q: &Pyramid,
+        k: usize,
+        excluded: std::ops::Range<u32>,
+    ) -> Vec<(u32, f64)> {
         let mut top = TopK::new(k.max(1));
         for entry in 0..self.db.len() {
+            if excluded.contains(&(entry as u32)) {
+                continue;
+            }
             let d = self.total_distance(q, entry);
             top.offer(Ranked {
                 key: d,

@@ -39,6 +39,14 @@ pub enum Command {
     /// Simulate a depth camera looking at meshes resting on a table: depth PNG,
     /// intrinsics, camera pose and a PCD cloud.
     Scan(ScanArgs),
+    /// The paper's experiments and more: ideal grids, single-view scans, database size,
+    /// pruning. Each writes a JSON report, a Markdown summary and plots.
+    #[command(subcommand)]
+    Experiment(ExperimentCommand),
+    /// The main job on an embedded default: builds a small database from generated
+    /// household shapes, runs small versions of both experiments, and writes the report
+    /// and plots to ./graspmatch-demo/.
+    Demo(DemoArgs),
     /// Inspect, check or merge database files.
     #[command(subcommand)]
     Db(DbCommand),
@@ -301,4 +309,140 @@ pub struct RenderArgs {
     /// Also draw empty cells (small green dots).
     #[arg(long)]
     pub show_empty: bool,
+}
+
+/// `graspmatch experiment ...`.
+#[derive(Debug, Subcommand)]
+pub enum ExperimentCommand {
+    /// Paper IV.A: every database grasp's ideal grid (surface occupied, interior unknown,
+    /// outside empty) matched against the rest of the database.
+    Ideal(IdealArgs),
+    /// Paper IV.B: simulated single-view scans of each object; 8 good and 8 bad grasps a
+    /// scan; grids from the scan; leave-one-object-out.
+    SingleView(SingleViewArgs),
+    /// Accuracy and speed as the database grows (pruned and exhaustive).
+    DbSize(DbSizeArgs),
+    /// What the pruning schedule costs against the exhaustive k nearest neighbours.
+    Pruning(PruningArgs),
+}
+
+/// `--protocol`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum, PartialEq, Eq)]
+pub enum ProtocolArg {
+    /// Leave the grasp itself out (the paper's protocol).
+    Grasp,
+    /// Leave every grasp of the same object out.
+    Object,
+    /// Both, one report each.
+    Both,
+}
+
+/// Arguments of `experiment ideal`.
+#[derive(Debug, Args)]
+pub struct IdealArgs {
+    /// The database.
+    #[arg(long)]
+    pub db: PathBuf,
+    /// Leave-one-out protocol.
+    #[arg(long, value_enum, default_value = "both")]
+    pub protocol: ProtocolArg,
+    /// Matching mode.
+    #[arg(long, value_enum, default_value = "pruned")]
+    pub mode: ModeArg,
+    /// Score every N-th database grasp (1: all).
+    #[arg(long, default_value_t = 1)]
+    pub stride: usize,
+    /// Where to write report.json, summary.md and the plots.
+    #[arg(long, default_value = "experiments")]
+    pub out_dir: PathBuf,
+    /// Matching parameters (default: the database's).
+    #[command(flatten)]
+    pub source: ParamsSource,
+}
+
+/// Arguments of `experiment single-view`.
+#[derive(Debug, Args)]
+pub struct SingleViewArgs {
+    /// The database.
+    #[arg(long)]
+    pub db: PathBuf,
+    /// The meshes the database was built from (files or folders), matched by file name and
+    /// checked by digest.
+    #[arg(long, required = true, num_args = 1..)]
+    pub objects: Vec<PathBuf>,
+    /// Factor from the mesh files' units to metres (as given to build-db).
+    #[arg(long, default_value_t = 1.0)]
+    pub scale: f32,
+    /// Scans per object.
+    #[arg(long, default_value_t = 3)]
+    pub views: usize,
+    /// Good and bad grasps per scan (each).
+    #[arg(long, default_value_t = 8)]
+    pub per_class: usize,
+    /// Noise model: none, kinect or stereo.
+    #[arg(long, default_value = "kinect")]
+    pub noise: String,
+    /// Seed of the grasp choice and the noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Leave-one-out protocol (grasp or object).
+    #[arg(long, value_enum, default_value = "object")]
+    pub protocol: ProtocolArg,
+    /// Where to write report.json, summary.md and the plots.
+    #[arg(long, default_value = "experiments")]
+    pub out_dir: PathBuf,
+    /// Matching parameters (default: the database's).
+    #[command(flatten)]
+    pub source: ParamsSource,
+}
+
+/// Arguments of `experiment db-size`.
+#[derive(Debug, Args)]
+pub struct DbSizeArgs {
+    /// The database (sub-databases are drawn from it).
+    #[arg(long)]
+    pub db: PathBuf,
+    /// Database sizes (those above the database's size are skipped).
+    #[arg(long, value_delimiter = ',', default_values_t = vec![1000usize, 3000, 10000, 30000, 100000])]
+    pub sizes: Vec<usize>,
+    /// Ideal leave-one-object-out queries per size.
+    #[arg(long, default_value_t = 400)]
+    pub queries: usize,
+    /// Seed of the sub-databases and queries.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Where to write the report and plots.
+    #[arg(long, default_value = "experiments")]
+    pub out_dir: PathBuf,
+    /// Matching parameters (default: the database's).
+    #[command(flatten)]
+    pub source: ParamsSource,
+}
+
+/// Arguments of `experiment pruning`.
+#[derive(Debug, Args)]
+pub struct PruningArgs {
+    /// The database.
+    #[arg(long)]
+    pub db: PathBuf,
+    /// Score every N-th database grasp.
+    #[arg(long, default_value_t = 5)]
+    pub stride: usize,
+    /// Where to write the report and plots.
+    #[arg(long, default_value = "experiments")]
+    pub out_dir: PathBuf,
+    /// Matching parameters (default: the database's).
+    #[command(flatten)]
+    pub source: ParamsSource,
+}
+
+/// Arguments of `graspmatch demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Where to write everything.
+    #[arg(long, default_value = "graspmatch-demo")]
+    pub out_dir: PathBuf,
+    /// Seed of the whole demo.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
 }

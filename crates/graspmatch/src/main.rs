@@ -7,6 +7,7 @@ mod build_db;
 mod cli;
 mod db_cmd;
 mod evaluate;
+mod experiment;
 mod grasps_io;
 mod grid_cmd;
 mod gripper_arg;
@@ -94,6 +95,8 @@ fn run(cli: cli::Cli) -> anyhow::Result<()> {
         cli::Command::BuildDb(args) => build_db::run(args),
         cli::Command::Db(cmd) => db_cmd::run(cmd),
         cli::Command::Render(args) => render_cmd::run(args),
+        cli::Command::Experiment(cmd) => experiment::run(cmd),
+        cli::Command::Demo(args) => experiment::demo(args),
         cli::Command::Evaluate(args) => evaluate::run(args),
         cli::Command::Grid(args) => grid_cmd::run(args),
         cli::Command::Scan(args) => scan_cmd::run(args),

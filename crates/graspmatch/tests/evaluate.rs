@@ -298,3 +298,35 @@ fn bad_evaluate_inputs_exit_2_with_one_line() {
     assert_eq!(o.status.code(), Some(2));
     assert!(!out.exists());
 }
+
+#[test]
+fn demo_runs_on_a_fresh_checkout_and_writes_its_report() {
+    let d = dir("demo");
+    let out = d.join("graspmatch-demo");
+    let o = graspmatch(&["demo", "--out-dir", s(&out)]);
+    let text = ok(&o);
+    assert!(
+        text.contains("ideal grids, leave one grasp out") && text.contains("single-view"),
+        "{text}"
+    );
+    for f in [
+        "summary.md",
+        "report.json",
+        "ideal-grasp-out.png",
+        "ideal-object-out.svg",
+        "single-view.png",
+        "demo.gmdb",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).expect("read"))
+            .expect("json");
+    let reports = report.as_array().expect("array");
+    assert_eq!(reports.len(), 3);
+    for r in reports {
+        let n = r["records"].as_array().expect("records").len();
+        assert!(n > 50, "{}: {n} records", r["experiment"]);
+        assert!(r["groups"][0]["summary"]["roc_auc"].as_f64().is_some());
+    }
+}

@@ -170,3 +170,23 @@ fn mismatched_shapes_are_errors() {
     let q = Pyramid::from_finest(&small, graspmatch_core::TriGrid::empty(20)).expect("shape");
     assert!(m.evaluate(&q).is_err());
 }
+
+#[test]
+fn excluded_entries_are_never_neighbours() {
+    let (config, db) = synthetic_db(150, 13);
+    let view = db.view();
+    let m = Matcher::new(view.clone(), config, &Gripper::pr2()).expect("matcher");
+    for entry in [3u32, 40, 149] {
+        let q = view.pyramid(entry as usize).expect("entry");
+        for mode in [MatchMode::Pruned, MatchMode::Exhaustive] {
+            let with = m.evaluate_with(&q, mode).expect("eval");
+            assert!(with.neighbours.iter().any(|n| n.entry == entry));
+            let without = m
+                .evaluate_excluding(&q, mode, entry..entry + 1)
+                .expect("eval");
+            assert!(without.neighbours.iter().all(|n| n.entry != entry));
+            let wide = m.evaluate_excluding(&q, mode, 0..150).expect("eval");
+            assert_eq!(wide.status, Status::NoMatch);
+        }
+    }
+}

@@ -1,0 +1,177 @@
+//! Reports of an experiment: a JSON file with every figure and record, a Markdown summary,
+//! and the paper's plots.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::experiments::Record;
+use crate::metrics::{Scored, Summary, summarise};
+use crate::plots::write_figure;
+
+/// The paper's figures at threshold 0.9 on ideal grids: 4 % of bad grasps kept, 6 % of good
+/// grasps discarded.
+pub const PAPER_IDEAL_FP_AT_09: f64 = 0.04;
+/// See [`PAPER_IDEAL_FP_AT_09`].
+pub const PAPER_IDEAL_FN_AT_09: f64 = 0.06;
+
+/// A named group of records and its summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct Group {
+    /// What the group is.
+    pub name: String,
+    /// Its figures.
+    pub summary: Summary,
+    /// Queries scored `no_match`.
+    pub no_match: usize,
+    /// Queries scored `all_unknown`.
+    pub all_unknown: usize,
+}
+
+/// A group of `records`.
+pub fn group(name: &str, records: &[&Record]) -> Group {
+    let scored: Vec<Scored> = records.iter().map(|r| r.scored()).collect();
+    Group {
+        name: name.into(),
+        summary: summarise(&scored),
+        no_match: records
+            .iter()
+            .filter(|r| r.status == graspmatch_core::Status::NoMatch)
+            .count(),
+        all_unknown: records
+            .iter()
+            .filter(|r| r.status == graspmatch_core::Status::AllUnknown)
+            .count(),
+    }
+}
+
+/// The report of one experiment.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// The experiment's name, e.g. `ideal, leave-one-grasp-out`.
+    pub experiment: String,
+    /// Where its plots are (`.png` and `.svg`).
+    pub plot: PathBuf,
+    /// Figures per group.
+    pub groups: Vec<Group>,
+    /// Every scored grasp.
+    pub records: Vec<Record>,
+}
+
+/// Summarises `records` into groups (all; and, when `split_seen`, closing region seen and
+/// not), draws the plot of the whole set to `dir/stem.{png,svg}`, and returns the report.
+pub fn make_report(
+    dir: &Path,
+    stem: &str,
+    experiment: &str,
+    records: Vec<Record>,
+    split_seen: bool,
+) -> Result<Report, crate::plots::PlotError> {
+    let all: Vec<&Record> = records.iter().collect();
+    let mut groups = vec![group("all", &all)];
+    if split_seen {
+        let seen: Vec<&Record> = records.iter().filter(|r| r.closing_seen).collect();
+        let hidden: Vec<&Record> = records.iter().filter(|r| !r.closing_seen).collect();
+        groups.push(group("closing region seen", &seen));
+        groups.push(group("closing region occluded", &hidden));
+    }
+    let plot = dir.join(stem);
+    let scored: Vec<Scored> = records.iter().map(Record::scored).collect();
+    let auc = groups[0]
+        .summary
+        .roc_auc
+        .map_or("n/a".into(), |a| format!("{a:.3}"));
+    write_figure(
+        &plot,
+        &format!("{experiment}: {} grasps, ROC AUC {auc}", records.len()),
+        &scored,
+    )?;
+    Ok(Report {
+        experiment: experiment.into(),
+        plot,
+        groups,
+        records,
+    })
+}
+
+fn pct(x: f64) -> String {
+    format!("{:.1} %", 100.0 * x)
+}
+
+fn opt(x: Option<f64>) -> String {
+    x.map_or("n/a".into(), |v| format!("{v:.3}"))
+}
+
+/// The Markdown table of `reports`: per group, grasps, ROC AUC, AP, and FP / FN at 0.5, 0.7
+/// and 0.9, with the paper's ideal-grid figures for comparison.
+pub fn markdown(reports: &[Report]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "| experiment | group | grasps (good) | no match | ROC AUC | AP | FP@0.5 | FN@0.5 | FP@0.7 | FN@0.7 | FP@0.9 | FN@0.9 |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for r in reports {
+        for g in &r.groups {
+            let t = &g.summary.thresholds;
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                r.experiment,
+                g.name,
+                g.summary.grasps,
+                g.summary.good,
+                g.no_match,
+                opt(g.summary.roc_auc),
+                opt(g.summary.average_precision),
+                pct(t[0].false_positive_rate),
+                pct(t[0].false_negative_rate),
+                pct(t[1].false_positive_rate),
+                pct(t[1].false_negative_rate),
+                pct(t[2].false_positive_rate),
+                pct(t[2].false_negative_rate),
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "| paper, ideal grids (IV.A) | all | 13,225 (5,323) | few | – | – | – | – | – | – | ~{} | ~{} |",
+        pct(PAPER_IDEAL_FP_AT_09),
+        pct(PAPER_IDEAL_FN_AT_09)
+    );
+    s
+}
+
+/// Writes `report.json` and `summary.md` for `reports` into `dir`, atomically.
+pub fn write_reports(dir: &Path, reports: &[Report], extra_markdown: &str) -> std::io::Result<()> {
+    let json = serde_json::to_vec_pretty(reports).map_err(std::io::Error::other)?;
+    write_atomic(&dir.join("report.json"), &json)?;
+    let mut md = String::from(
+        "# graspmatch experiments\n\nFP@t: share of bad grasps scoring at least t (kept); FN@t: share of good grasps scoring below t (discarded).\n\n",
+    );
+    md.push_str(&markdown(reports));
+    md.push('\n');
+    for r in reports {
+        let name = r
+            .plot
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        let _ = writeln!(md, "![{}]({name}.png)\n", r.experiment);
+    }
+    md.push_str(extra_markdown);
+    write_atomic(&dir.join("summary.md"), md.as_bytes())
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let name = path
+        .file_name()
+        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
+    let r = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
+    if r.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    r
+}

@@ -1,0 +1,81 @@
+//! Metrics against hand computations and plain references; plots are written and readable.
+
+use graspmatch_eval::metrics::{
+    Scored, above_threshold_curves, at_threshold, average_precision, roc_auc,
+};
+use proptest::prelude::*;
+
+fn s(score: f64, good: bool) -> Scored {
+    Scored {
+        score,
+        good,
+        quality: if good { 5.0 } else { 50.0 },
+    }
+}
+
+#[test]
+fn hand_computed_metrics() {
+    // Good: 0.9, 0.6; bad: 0.7, 0.2. Pairs (good > bad): (0.9>0.7), (0.9>0.2), (0.6>0.2);
+    // (0.6 < 0.7). AUC = 3/4.
+    let v = [s(0.9, true), s(0.6, true), s(0.7, false), s(0.2, false)];
+    assert_eq!(roc_auc(&v), Some(0.75));
+    // Ranked: 0.9 g (P=1), 0.7 b, 0.6 g (P=2/3), 0.2 b: AP = (1 + 2/3) / 2.
+    assert!((average_precision(&v).expect("ap") - (1.0 + 2.0 / 3.0) / 2.0).abs() < 1e-12);
+    // At 0.65: bad kept {0.7} = 1/2; good discarded {0.6} = 1/2.
+    let r = at_threshold(&v, 0.65);
+    assert_eq!((r.false_positive_rate, r.false_negative_rate), (0.5, 0.5));
+    // Ties count one half; one class only has no AUC.
+    assert_eq!(roc_auc(&[s(0.5, true), s(0.5, false)]), Some(0.5));
+    assert_eq!(roc_auc(&[s(0.5, true)]), None);
+    let c = above_threshold_curves(&v);
+    assert_eq!(c.len(), 101);
+    assert_eq!(c[0], (0.0, 1.0, 1.0));
+    assert_eq!(c[100].1, 0.0);
+}
+
+proptest! {
+    #[test]
+    fn auc_equals_the_pairwise_definition(v in prop::collection::vec((0u8..11, any::<bool>()), 2..60)) {
+        let v: Vec<Scored> = v.into_iter().map(|(x, g)| s(x as f64 / 10.0, g)).collect();
+        let (mut num, mut den) = (0.0, 0.0);
+        for a in v.iter().filter(|x| x.good) {
+            for b in v.iter().filter(|x| !x.good) {
+                den += 1.0;
+                num += if a.score > b.score { 1.0 } else if a.score == b.score { 0.5 } else { 0.0 };
+            }
+        }
+        let want = (den > 0.0).then(|| num / den);
+        match (roc_auc(&v), want) {
+            (Some(a), Some(b)) => prop_assert!((a - b).abs() < 1e-12),
+            (a, b) => prop_assert_eq!(a, b),
+        }
+    }
+}
+
+#[test]
+fn figures_are_written_as_png_and_svg() {
+    let d = std::env::temp_dir().join(format!("graspmatch-eval-{}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("dir");
+    let v: Vec<Scored> = (0..200)
+        .map(|i| s((i % 17) as f64 / 16.0, i % 3 == 0))
+        .collect();
+    graspmatch_eval::plots::write_figure(&d.join("fig"), "test figure", &v).expect("plot");
+    let img = image::open(d.join("fig.png")).expect("png").to_rgb8();
+    assert_eq!(img.dimensions(), (1500, 500));
+    // Text and points were drawn: many non-white pixels, some green and some red.
+    let green = img.pixels().filter(|p| p[1] > 120 && p[0] < 100).count();
+    let red = img.pixels().filter(|p| p[0] > 180 && p[1] < 90).count();
+    assert!(green > 50 && red > 50, "green {green} red {red}");
+    let svg = std::fs::read_to_string(d.join("fig.svg")).expect("svg");
+    assert!(svg.contains("<svg") && svg.contains("score threshold"));
+    graspmatch_eval::plots::write_lines(
+        &d.join("lines"),
+        "t",
+        "x",
+        "y",
+        true,
+        &[("a".into(), vec![(1000.0, 0.5), (10000.0, 0.7)])],
+    )
+    .expect("lines");
+    assert!(image::open(d.join("lines.png")).is_ok());
+}

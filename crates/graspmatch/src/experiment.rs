@@ -1,0 +1,362 @@
+//! `graspmatch experiment ...` and `graspmatch demo`.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use glam::Vec3;
+use graspmatch_core::MatchMode;
+use graspmatch_db::Database;
+use graspmatch_eval::experiments::{self, Protocol, SingleViewParams};
+use graspmatch_eval::plots::write_lines;
+use graspmatch_eval::report::{Report, make_report, markdown, write_atomic, write_reports};
+use graspmatch_geometry::Mesh;
+
+use crate::cli::{
+    DbSizeArgs, DemoArgs, ExperimentCommand, IdealArgs, ModeArg, ProtocolArg, PruningArgs,
+    SingleViewArgs,
+};
+
+fn mode(m: ModeArg) -> MatchMode {
+    match m {
+        ModeArg::Pruned => MatchMode::Pruned,
+        ModeArg::Exhaustive => MatchMode::Exhaustive,
+    }
+}
+
+fn out_dir(dir: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| dir.display().to_string())
+}
+
+/// Runs an `experiment` subcommand.
+pub fn run(cmd: ExperimentCommand) -> anyhow::Result<()> {
+    match cmd {
+        ExperimentCommand::Ideal(a) => {
+            let reports = ideal(&a)?;
+            print!("{}", markdown(&reports));
+            println!("wrote {}", a.out_dir.join("summary.md").display());
+            Ok(())
+        }
+        ExperimentCommand::SingleView(a) => {
+            let db = Database::open(&a.db)?;
+            let meshes = meshes_for(&db, &a.objects, a.scale)?;
+            let r = single_view(&db, &a.source, &meshes, &a, &a.out_dir)?;
+            write_reports(&a.out_dir, std::slice::from_ref(&r), "")?;
+            print!("{}", markdown(std::slice::from_ref(&r)));
+            println!("wrote {}", a.out_dir.join("summary.md").display());
+            Ok(())
+        }
+        ExperimentCommand::DbSize(a) => db_size(&a),
+        ExperimentCommand::Pruning(a) => pruning(&a),
+    }
+}
+
+fn ideal(a: &IdealArgs) -> anyhow::Result<Vec<Report>> {
+    out_dir(&a.out_dir)?;
+    let db = Database::open(&a.db)?;
+    let matcher = crate::evaluate::open_matcher(&db, &a.source, None)?;
+    let mut reports = Vec::new();
+    for (p, name, stem) in [
+        (
+            Protocol::LeaveOneGraspOut,
+            "ideal grids, leave one grasp out",
+            "ideal-grasp-out",
+        ),
+        (
+            Protocol::LeaveOneObjectOut,
+            "ideal grids, leave one object out",
+            "ideal-object-out",
+        ),
+    ] {
+        let wanted = match a.protocol {
+            ProtocolArg::Both => true,
+            ProtocolArg::Grasp => p == Protocol::LeaveOneGraspOut,
+            ProtocolArg::Object => p == Protocol::LeaveOneObjectOut,
+        };
+        if !wanted {
+            continue;
+        }
+        let t = Instant::now();
+        let records = experiments::ideal(&db, &matcher, p, mode(a.mode), a.stride)?;
+        tracing::info!(
+            experiment = name,
+            grasps = records.len(),
+            seconds = t.elapsed().as_secs_f64(),
+            "scored"
+        );
+        reports.push(make_report(&a.out_dir, stem, name, records, false)?);
+    }
+    write_reports(&a.out_dir, &reports, "")?;
+    Ok(reports)
+}
+
+/// The meshes of `db`'s sources found among `paths` (by file name, checked by digest).
+fn meshes_for(db: &Database, paths: &[PathBuf], scale: f32) -> anyhow::Result<Vec<Option<Mesh>>> {
+    let files = crate::build_db::collect_meshes(paths)?;
+    let mut out = Vec::new();
+    for s in &db.metadata().sources {
+        let Some(f) = files
+            .iter()
+            .find(|f| f.file_name().is_some_and(|n| n.to_string_lossy() == s.name))
+        else {
+            eprintln!(
+                "graspmatch: no mesh file named {} given: its grasps are not scanned",
+                s.name
+            );
+            out.push(None);
+            continue;
+        };
+        let bytes = std::fs::read(f).with_context(|| f.display().to_string())?;
+        if format!("{:08x}", crc32fast::hash(&bytes)) != s.digest {
+            bail!(
+                "{}: not the file the database was built from (digest differs)",
+                f.display()
+            );
+        }
+        out.push(Some(Mesh::load(f, scale)?));
+    }
+    Ok(out)
+}
+
+fn single_view(
+    db: &Database,
+    source: &crate::cli::ParamsSource,
+    meshes: &[Option<Mesh>],
+    a: &SingleViewArgs,
+    dir: &Path,
+) -> anyhow::Result<Report> {
+    out_dir(dir)?;
+    let matcher = crate::evaluate::open_matcher(db, source, None)?;
+    let params = SingleViewParams {
+        views: a.views,
+        per_class: a.per_class,
+        noise: crate::scan_cmd::noise_model(&a.noise)?,
+        seed: a.seed,
+        protocol: if a.protocol == ProtocolArg::Grasp {
+            Protocol::LeaveOneGraspOut
+        } else {
+            Protocol::LeaveOneObjectOut
+        },
+        ..SingleViewParams::default()
+    };
+    let records = experiments::single_view(db, &matcher, meshes, &params)?;
+    if records.is_empty() {
+        bail!("no grasp was scanned: are the meshes those of the database?");
+    }
+    Ok(make_report(
+        dir,
+        "single-view",
+        "single-view scans, leave one object out",
+        records,
+        true,
+    )?)
+}
+
+fn db_size(a: &DbSizeArgs) -> anyhow::Result<()> {
+    out_dir(&a.out_dir)?;
+    let db = Database::open(&a.db)?;
+    let config = crate::params::load_for_db(&a.source, &db)?;
+    let mut sizes = a.sizes.clone();
+    if !sizes.contains(&db.len()) {
+        sizes.push(db.len());
+    }
+    sizes.sort_unstable();
+    let points = experiments::db_size(&db, &config, &sizes, a.queries, a.seed)?;
+    let series =
+        |m: MatchMode, f: &dyn Fn(&experiments::SizePoint) -> Option<f64>| -> Vec<(f64, f64)> {
+            points
+                .iter()
+                .filter(|p| p.mode == m)
+                .filter_map(|p| f(p).map(|y| (p.db_grids as f64, y)))
+                .collect()
+        };
+    write_lines(
+        &a.out_dir.join("db-size-accuracy"),
+        "accuracy against database size (ideal grids, leave one object out)",
+        "database grids",
+        "ROC AUC",
+        true,
+        &[
+            ("pruned".into(), series(MatchMode::Pruned, &|p| p.roc_auc)),
+            (
+                "exhaustive".into(),
+                series(MatchMode::Exhaustive, &|p| p.roc_auc),
+            ),
+        ],
+    )?;
+    write_lines(
+        &a.out_dir.join("db-size-speed"),
+        "query speed against database size (2 threads)",
+        "database grids",
+        "queries per second",
+        true,
+        &[
+            (
+                "pruned".into(),
+                series(MatchMode::Pruned, &|p| Some(p.queries_per_s)),
+            ),
+            (
+                "exhaustive".into(),
+                series(MatchMode::Exhaustive, &|p| Some(p.queries_per_s)),
+            ),
+        ],
+    )?;
+    let mut md = String::from(
+        "| database grids | mode | ROC AUC | no match | queries/s |\n|---|---|---|---|---|\n",
+    );
+    for p in &points {
+        md.push_str(&format!(
+            "| {} | {:?} | {} | {:.1} % | {:.0} |\n",
+            p.db_grids,
+            p.mode,
+            p.roc_auc.map_or("n/a".into(), |x| format!("{x:.3}")),
+            100.0 * p.no_match_fraction,
+            p.queries_per_s
+        ));
+    }
+    write_atomic(
+        &a.out_dir.join("db-size.json"),
+        &serde_json::to_vec_pretty(&points)?,
+    )?;
+    write_atomic(&a.out_dir.join("db-size.md"), md.as_bytes())?;
+    print!("{md}");
+    Ok(())
+}
+
+fn pruning(a: &PruningArgs) -> anyhow::Result<()> {
+    out_dir(&a.out_dir)?;
+    let db = Database::open(&a.db)?;
+    let config = crate::params::load_for_db(&a.source, &db)?;
+    let rows = experiments::pruning(&db, &config, a.stride)?;
+    let mut md = String::from(
+        "| setting | ROC AUC pruned | ROC AUC exhaustive | mean abs. score difference | no match | queries/s |\n|---|---|---|---|---|---|\n",
+    );
+    for r in &rows {
+        md.push_str(&format!(
+            "| {} | {} | {} | {:.3} | {:.1} % | {:.0} |\n",
+            r.setting,
+            r.roc_auc_pruned.map_or("n/a".into(), |x| format!("{x:.3}")),
+            r.roc_auc_exhaustive
+                .map_or("n/a".into(), |x| format!("{x:.3}")),
+            r.mean_abs_score_difference,
+            100.0 * r.no_match_fraction,
+            r.queries_per_s
+        ));
+    }
+    write_atomic(
+        &a.out_dir.join("pruning.json"),
+        &serde_json::to_vec_pretty(&rows)?,
+    )?;
+    write_atomic(&a.out_dir.join("pruning.md"), md.as_bytes())?;
+    print!("{md}");
+    Ok(())
+}
+
+/// Household shapes the demo generates (full sizes in metres): boxes, cans, a ball, a
+/// bottle with a neck, a jar and a brick.
+pub fn household_shapes() -> Vec<(&'static str, Mesh)> {
+    let bx = |x: f32, y: f32, z: f32| Mesh::cuboid(Vec3::new(0.5 * x, 0.5 * y, 0.5 * z));
+    let cyl = |r: f32, h: f32| Mesh::cylinder(r, h, 48);
+    let bottle = {
+        let body = cyl(0.032, 0.16);
+        let neck = cyl(0.014, 0.06).translated(Vec3::new(0.0, 0.0, 0.11));
+        let base = body.vertices.len() as u32;
+        let mut m = body;
+        m.vertices.extend(&neck.vertices);
+        m.triangles
+            .extend(neck.triangles.iter().map(|t| t.map(|i| i + base)));
+        m
+    };
+    vec![
+        ("tea_box", bx(0.065, 0.13, 0.07)),
+        ("juice_box", bx(0.05, 0.09, 0.15)),
+        ("soup_can", cyl(0.033, 0.10)),
+        ("soda_can", cyl(0.033, 0.122)),
+        ("ball", Mesh::sphere(0.036, 3)),
+        ("bottle", bottle),
+        ("jar", cyl(0.042, 0.09)),
+        ("brick", bx(0.04, 0.09, 0.18)),
+    ]
+}
+
+/// Runs `demo`.
+pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
+    let started = Instant::now();
+    let dir = &a.out_dir;
+    let objects = dir.join("objects");
+    std::fs::create_dir_all(&objects).with_context(|| objects.display().to_string())?;
+    eprintln!(
+        "graspmatch demo: generating {} household shapes in {}",
+        household_shapes().len(),
+        objects.display()
+    );
+    for (name, mesh) in household_shapes() {
+        mesh.write_stl(&objects.join(format!("{name}.stl")))?;
+    }
+    let db_path = dir.join("demo.gmdb");
+    eprintln!(
+        "graspmatch demo: building the database {}",
+        db_path.display()
+    );
+    crate::build_db::run(crate::cli::BuildDbArgs {
+        objects: vec![objects.clone()],
+        out: db_path.clone(),
+        gripper: "pr2".into(),
+        seed: a.seed,
+        scale: 1.0,
+        no_support_plane: false,
+        good: Some(40),
+        bad: Some(45),
+        colliding: Some(6),
+        max_candidates: Some(2000),
+        dataset: None,
+        source: crate::cli::ParamsSource {
+            preset: None,
+            params: None,
+        },
+    })?;
+    eprintln!("graspmatch demo: experiment ideal (both protocols)");
+    let mut reports = ideal(&IdealArgs {
+        db: db_path.clone(),
+        protocol: ProtocolArg::Both,
+        mode: ModeArg::Pruned,
+        stride: 1,
+        out_dir: dir.clone(),
+        source: crate::cli::ParamsSource {
+            preset: None,
+            params: None,
+        },
+    })?;
+    eprintln!("graspmatch demo: experiment single-view (2 scans an object)");
+    let db = Database::open(&db_path)?;
+    let meshes = meshes_for(&db, std::slice::from_ref(&objects), 1.0)?;
+    let sv = SingleViewArgs {
+        db: db_path.clone(),
+        objects: vec![objects.clone()],
+        scale: 1.0,
+        views: 2,
+        per_class: 8,
+        noise: "kinect".into(),
+        seed: a.seed,
+        protocol: ProtocolArg::Object,
+        out_dir: dir.clone(),
+        source: crate::cli::ParamsSource {
+            preset: None,
+            params: None,
+        },
+    };
+    reports.push(single_view(&db, &sv.source, &meshes, &sv, dir)?);
+    write_reports(
+        dir,
+        &reports,
+        "The objects are generated shapes (`objects/`); the database is `demo.gmdb`.\n",
+    )?;
+    println!();
+    print!("{}", markdown(&reports));
+    println!(
+        "\ngraspmatch demo: done in {:.0} s; report, plots and summary in {}/ (summary.md, report.json, *.png, *.svg)",
+        started.elapsed().as_secs_f64(),
+        dir.display()
+    );
+    Ok(())
+}
