@@ -133,18 +133,33 @@ impl MatchConfig {
         }
     }
 
-    /// The preset named `name` (`zhang2011`, `zhang2011-20cm`).
+    /// The paper's grid and schedule with every limit 8 times looser and a final pool of
+    /// 20: measured on the YCB databases graspmatch builds (a few hundred sampled grasps per
+    /// object, far less clustered than the paper's planner output), the paper's limits
+    /// leave most queries with no match at all; these keep nearly every query matched and
+    /// score best (README, "Experiments").
+    pub fn relaxed() -> Self {
+        let mut c = Self::zhang2011();
+        for l in &mut c.levels {
+            l.limit *= 8.0;
+        }
+        c.levels[0].keep = 20;
+        c
+    }
+
+    /// The preset named `name` (`zhang2011`, `zhang2011-20cm`, `relaxed`).
     pub fn preset(name: &str) -> Option<Self> {
         match name {
             "zhang2011" => Some(Self::zhang2011()),
             "zhang2011-20cm" => Some(Self::zhang2011_20cm()),
+            "relaxed" => Some(Self::relaxed()),
             _ => None,
         }
     }
 
     /// Names of the presets.
     pub fn preset_names() -> &'static [&'static str] {
-        &["zhang2011", "zhang2011-20cm"]
+        &["zhang2011", "zhang2011-20cm", "relaxed"]
     }
 
     /// Checks every value and sorts the levels finest first.

@@ -143,10 +143,16 @@ pub fn markdown(reports: &[Report]) -> String {
     s
 }
 
-/// Writes `report.json` and `summary.md` for `reports` into `dir`, atomically.
-pub fn write_reports(dir: &Path, reports: &[Report], extra_markdown: &str) -> std::io::Result<()> {
+/// Writes `NAME.json` (every figure and record) and `NAME.md` (the summary) for `reports`
+/// into `dir`, atomically.
+pub fn write_reports(
+    dir: &Path,
+    name: &str,
+    reports: &[Report],
+    extra_markdown: &str,
+) -> std::io::Result<()> {
     let json = serde_json::to_vec_pretty(reports).map_err(std::io::Error::other)?;
-    write_atomic(&dir.join("report.json"), &json)?;
+    write_atomic(&dir.join(format!("{name}.json")), &json)?;
     let mut md = String::from(
         "# graspmatch experiments\n\nFP@t: share of bad grasps scoring at least t (kept); FN@t: share of good grasps scoring below t (discarded).\n\n",
     );
@@ -160,7 +166,7 @@ pub fn write_reports(dir: &Path, reports: &[Report], extra_markdown: &str) -> st
         let _ = writeln!(md, "![{}]({name}.png)\n", r.experiment);
     }
     md.push_str(extra_markdown);
-    write_atomic(&dir.join("summary.md"), md.as_bytes())
+    write_atomic(&dir.join(format!("{name}.md")), md.as_bytes())
 }
 
 /// Writes `bytes` to `path` through a temporary file and a rename.

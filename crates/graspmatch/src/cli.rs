@@ -239,7 +239,8 @@ pub struct ScanArgs {
 /// Where matching parameters come from.
 #[derive(Debug, Args, Clone)]
 pub struct ParamsSource {
-    /// A preset: zhang2011 (the default) or zhang2011-20cm.
+    /// A preset: zhang2011 (the paper's, the default), zhang2011-20cm, or relaxed (8× looser
+    /// limits, a pool of 20: see README).
     #[arg(long, conflicts_with = "params")]
     pub preset: Option<String>,
     /// A TOML file of matching parameters; unset fields keep the zhang2011 values.
@@ -352,7 +353,7 @@ pub struct IdealArgs {
     /// Score every N-th database grasp (1: all).
     #[arg(long, default_value_t = 1)]
     pub stride: usize,
-    /// Where to write report.json, summary.md and the plots.
+    /// Where to write the report (.md, .json) and the plots.
     #[arg(long, default_value = "experiments")]
     pub out_dir: PathBuf,
     /// Matching parameters (default: the database's).
@@ -388,7 +389,7 @@ pub struct SingleViewArgs {
     /// Leave-one-out protocol (grasp or object).
     #[arg(long, value_enum, default_value = "object")]
     pub protocol: ProtocolArg,
-    /// Where to write report.json, summary.md and the plots.
+    /// Where to write the report (.md, .json) and the plots.
     #[arg(long, default_value = "experiments")]
     pub out_dir: PathBuf,
     /// Matching parameters (default: the database's).

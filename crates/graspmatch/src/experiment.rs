@@ -34,16 +34,16 @@ pub fn run(cmd: ExperimentCommand) -> anyhow::Result<()> {
         ExperimentCommand::Ideal(a) => {
             let reports = ideal(&a)?;
             print!("{}", markdown(&reports));
-            println!("wrote {}", a.out_dir.join("summary.md").display());
+            println!("wrote {}", a.out_dir.join("ideal.md").display());
             Ok(())
         }
         ExperimentCommand::SingleView(a) => {
             let db = Database::open(&a.db)?;
             let meshes = meshes_for(&db, &a.objects, a.scale)?;
             let r = single_view(&db, &a.source, &meshes, &a, &a.out_dir)?;
-            write_reports(&a.out_dir, std::slice::from_ref(&r), "")?;
+            write_reports(&a.out_dir, "single-view", std::slice::from_ref(&r), "")?;
             print!("{}", markdown(std::slice::from_ref(&r)));
-            println!("wrote {}", a.out_dir.join("summary.md").display());
+            println!("wrote {}", a.out_dir.join("single-view.md").display());
             Ok(())
         }
         ExperimentCommand::DbSize(a) => db_size(&a),
@@ -51,10 +51,32 @@ pub fn run(cmd: ExperimentCommand) -> anyhow::Result<()> {
     }
 }
 
+/// A name for the parameters `source` names, for file names and titles: the preset, or the
+/// parameter file's stem; empty for the paper's default.
+fn setting_label(source: &crate::cli::ParamsSource) -> String {
+    match (&source.preset, &source.params) {
+        (Some(p), _) if p != "zhang2011" => p.clone(),
+        (_, Some(f)) => f
+            .file_stem()
+            .map_or_else(String::new, |s| s.to_string_lossy().into_owned()),
+        _ => String::new(),
+    }
+}
+
+/// `stem` and `name` marked with the parameter label, if any.
+fn suffixed(stem: &str, name: &str, label: &str) -> (String, String) {
+    if label.is_empty() {
+        (stem.into(), name.into())
+    } else {
+        (format!("{stem}-{label}"), format!("{name} ({label})"))
+    }
+}
+
 fn ideal(a: &IdealArgs) -> anyhow::Result<Vec<Report>> {
     out_dir(&a.out_dir)?;
     let db = Database::open(&a.db)?;
     let matcher = crate::evaluate::open_matcher(&db, &a.source, None)?;
+    let label = setting_label(&a.source);
     let mut reports = Vec::new();
     for (p, name, stem) in [
         (
@@ -68,6 +90,8 @@ fn ideal(a: &IdealArgs) -> anyhow::Result<Vec<Report>> {
             "ideal-object-out",
         ),
     ] {
+        let (stem, name) = suffixed(stem, name, &label);
+        let (stem, name) = (stem.as_str(), name.as_str());
         let wanted = match a.protocol {
             ProtocolArg::Both => true,
             ProtocolArg::Grasp => p == Protocol::LeaveOneGraspOut,
@@ -86,7 +110,7 @@ fn ideal(a: &IdealArgs) -> anyhow::Result<Vec<Report>> {
         );
         reports.push(make_report(&a.out_dir, stem, name, records, false)?);
     }
-    write_reports(&a.out_dir, &reports, "")?;
+    write_reports(&a.out_dir, "ideal", &reports, "")?;
     Ok(reports)
 }
 
@@ -143,13 +167,12 @@ fn single_view(
     if records.is_empty() {
         bail!("no grasp was scanned: are the meshes those of the database?");
     }
-    Ok(make_report(
-        dir,
+    let (stem, name) = suffixed(
         "single-view",
         "single-view scans, leave one object out",
-        records,
-        true,
-    )?)
+        &setting_label(source),
+    );
+    Ok(make_report(dir, &stem, &name, records, true)?)
 }
 
 fn db_size(a: &DbSizeArgs) -> anyhow::Result<()> {
@@ -305,56 +328,60 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
         seed: a.seed,
         scale: 1.0,
         no_support_plane: false,
-        good: Some(40),
-        bad: Some(45),
-        colliding: Some(6),
-        max_candidates: Some(2000),
+        good: None,
+        bad: None,
+        colliding: None,
+        max_candidates: None,
         dataset: None,
         source: crate::cli::ParamsSource {
             preset: None,
             params: None,
         },
     })?;
-    eprintln!("graspmatch demo: experiment ideal (both protocols)");
-    let mut reports = ideal(&IdealArgs {
-        db: db_path.clone(),
-        protocol: ProtocolArg::Both,
-        mode: ModeArg::Pruned,
-        stride: 1,
-        out_dir: dir.clone(),
-        source: crate::cli::ParamsSource {
-            preset: None,
-            params: None,
-        },
-    })?;
-    eprintln!("graspmatch demo: experiment single-view (2 scans an object)");
     let db = Database::open(&db_path)?;
     let meshes = meshes_for(&db, std::slice::from_ref(&objects), 1.0)?;
-    let sv = SingleViewArgs {
-        db: db_path.clone(),
-        objects: vec![objects.clone()],
-        scale: 1.0,
-        views: 2,
-        per_class: 8,
-        noise: "kinect".into(),
-        seed: a.seed,
-        protocol: ProtocolArg::Object,
-        out_dir: dir.clone(),
-        source: crate::cli::ParamsSource {
-            preset: None,
+    let mut reports = Vec::new();
+    for preset in ["zhang2011", "relaxed"] {
+        let source = crate::cli::ParamsSource {
+            preset: Some(preset.into()),
             params: None,
-        },
-    };
-    reports.push(single_view(&db, &sv.source, &meshes, &sv, dir)?);
+        };
+        eprintln!("graspmatch demo: experiment ideal (both protocols), parameters {preset}");
+        reports.extend(ideal(&IdealArgs {
+            db: db_path.clone(),
+            protocol: ProtocolArg::Both,
+            mode: ModeArg::Pruned,
+            stride: 1,
+            out_dir: dir.clone(),
+            source: source.clone(),
+        })?);
+        eprintln!(
+            "graspmatch demo: experiment single-view (3 scans an object), parameters {preset}"
+        );
+        let sv = SingleViewArgs {
+            db: db_path.clone(),
+            objects: vec![objects.clone()],
+            scale: 1.0,
+            views: 3,
+            per_class: 8,
+            noise: "kinect".into(),
+            seed: a.seed,
+            protocol: ProtocolArg::Object,
+            out_dir: dir.clone(),
+            source,
+        };
+        reports.push(single_view(&db, &sv.source, &meshes, &sv, dir)?);
+    }
     write_reports(
         dir,
+        "summary",
         &reports,
         "The objects are generated shapes (`objects/`); the database is `demo.gmdb`.\n",
     )?;
     println!();
     print!("{}", markdown(&reports));
     println!(
-        "\ngraspmatch demo: done in {:.0} s; report, plots and summary in {}/ (summary.md, report.json, *.png, *.svg)",
+        "\ngraspmatch demo: done in {:.0} s; report, plots and summary in {}/ (summary.md, summary.json, *.png, *.svg)",
         started.elapsed().as_secs_f64(),
         dir.display()
     );

@@ -311,7 +311,7 @@ fn demo_runs_on_a_fresh_checkout_and_writes_its_report() {
     );
     for f in [
         "summary.md",
-        "report.json",
+        "summary.json",
         "ideal-grasp-out.png",
         "ideal-object-out.svg",
         "single-view.png",
@@ -320,10 +320,10 @@ fn demo_runs_on_a_fresh_checkout_and_writes_its_report() {
         assert!(out.join(f).exists(), "{f} missing");
     }
     let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).expect("read"))
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("read"))
             .expect("json");
     let reports = report.as_array().expect("array");
-    assert_eq!(reports.len(), 3);
+    assert_eq!(reports.len(), 6);
     for r in reports {
         let n = r["records"].as_array().expect("records").len();
         assert!(n > 50, "{}: {n} records", r["experiment"]);

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Rebuilds the YCB database at the paper's size and reruns every experiment, writing the
+# reports and plots that README.md shows into docs/results/. Takes about 5 minutes on the
+# project's 2-core machine.
+#   scripts/reproduce-experiments.sh [MESH_FOLDER]   (default: ../shared/data/ycb)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+YCB=${1:-../shared/data/ycb}
+OUT=docs/results
+BIN=target/release/graspmatch
+cargo build --release --quiet
+mkdir -p "$OUT" target/experiments
+DB=target/experiments/ycb-paper.gmdb
+$BIN build-db --objects "$YCB" --out "$DB" --good 150 --bad 170 --colliding 20 --max-candidates 8000 | tail -2
+for preset in zhang2011 relaxed; do
+  $BIN experiment ideal --db "$DB" --preset "$preset" --out-dir "$OUT/$preset"
+  $BIN experiment single-view --db "$DB" --objects "$YCB" --preset "$preset" --out-dir "$OUT/$preset"
+  $BIN experiment pruning --db "$DB" --preset "$preset" --stride 10 --out-dir "$OUT/$preset"
+done
+$BIN experiment db-size --db "$DB" --sizes 1000,3000,10000 --out-dir "$OUT/relaxed" --preset relaxed
+$BIN experiment db-size --db "$DB" --sizes 1000,3000,10000 --out-dir "$OUT/zhang2011" --preset zhang2011
+# The records and the SVG scatter plots are large; the summaries and PNGs are what is kept.
+find "$OUT" \( -name 'ideal.json' -o -name 'single-view.json' -o -name '*.svg' \) -delete
