@@ -139,11 +139,14 @@ impl PoseJson {
                 "orientation {q:?} is not a unit quaternion (norm {norm:.4})"
             ));
         }
+        // A quaternion already unit to f32 precision passes through unchanged, so that
+        // poses written by graspmatch read back bit for bit.
+        let scale = if (norm - 1.0).abs() < 1e-6 { 1.0 } else { norm };
         let q = Quat::from_xyzw(
-            (q[0] / norm) as f32,
-            (q[1] / norm) as f32,
-            (q[2] / norm) as f32,
-            (q[3] / norm) as f32,
+            (q[0] / scale) as f32,
+            (q[1] / scale) as f32,
+            (q[2] / scale) as f32,
+            (q[3] / scale) as f32,
         );
         Ok(Pose::from_parts(
             Vec3::new(

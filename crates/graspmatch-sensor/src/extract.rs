@@ -159,6 +159,11 @@ impl Observations {
         self.views.iter().map(|v| v.points.len()).sum()
     }
 
+    /// Each view's sensor origin, world frame.
+    pub fn origins(&self) -> impl Iterator<Item = Vec3> + '_ {
+        self.views.iter().map(|v| v.origin)
+    }
+
     /// All returns, world frame (every view's, in order).
     pub fn points(&self) -> impl Iterator<Item = Vec3> + '_ {
         self.views.iter().flat_map(|v| v.points.iter().copied())

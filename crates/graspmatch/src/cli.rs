@@ -34,6 +34,8 @@ pub enum Command {
     Render(RenderArgs),
     /// Score the grasps of a grasps file from sensor data against a database.
     Evaluate(EvaluateArgs),
+    /// Propose candidate grasps from sensor data, score them, and write the best K.
+    Plan(PlanArgs),
     /// Write the grid extracted from sensor data around one grasp (PLY of cells, PNG).
     Grid(GridArgs),
     /// Simulate a depth camera looking at meshes resting on a table: depth PNG,
@@ -446,4 +448,42 @@ pub struct DemoArgs {
     /// Seed of the whole demo.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+}
+
+/// Arguments of `graspmatch plan`.
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// The database file.
+    #[arg(long)]
+    pub db: PathBuf,
+    /// How many grasps to return, best first.
+    #[arg(long, default_value_t = 10)]
+    pub top: usize,
+    /// Candidates to score (after collision filtering), at most.
+    #[arg(long, default_value_t = 500)]
+    pub candidates: usize,
+    /// Where to write the grasps file (default: standard output).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Only grasp points inside this box: xmin,ymin,zmin,xmax,ymax,zmax (world frame).
+    #[arg(long, value_delimiter = ',', num_args = 6)]
+    pub region: Option<Vec<f32>>,
+    /// Only grasp this object cluster (0 = the largest).
+    #[arg(long)]
+    pub cluster: Option<usize>,
+    /// Explain a returned grasp (its id, e.g. p0): print its nearest database matches.
+    #[arg(long)]
+    pub explain: Option<String>,
+    /// With --explain: a PNG of the query grid beside its best matches (paper's Fig. 2).
+    #[arg(long)]
+    pub explain_png: Option<PathBuf>,
+    /// Seed of the candidate sampling.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Sensor input.
+    #[command(flatten)]
+    pub sensor: crate::sensor_args::SensorArgs,
+    /// Matching parameters (default: the database's).
+    #[command(flatten)]
+    pub source: ParamsSource,
 }

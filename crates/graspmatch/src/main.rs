@@ -12,6 +12,7 @@ mod grasps_io;
 mod grid_cmd;
 mod gripper_arg;
 mod params;
+mod plan_cmd;
 mod progress;
 mod render_cmd;
 mod scan_cmd;
@@ -99,6 +100,7 @@ fn run(cli: cli::Cli) -> anyhow::Result<()> {
         cli::Command::Demo(args) => experiment::demo(args),
         cli::Command::Evaluate(args) => evaluate::run(args),
         cli::Command::Grid(args) => grid_cmd::run(args),
+        cli::Command::Plan(args) => plan_cmd::run(args),
         cli::Command::Scan(args) => scan_cmd::run(args),
         cli::Command::Bench(cli::BenchCommand::Extract(args)) => bench::run_extract(args),
     }

@@ -330,3 +330,88 @@ fn demo_runs_on_a_fresh_checkout_and_writes_its_report() {
         assert!(r["groups"][0]["summary"]["roc_auc"].as_f64().is_some());
     }
 }
+
+#[test]
+fn plan_returns_grasps_that_evaluate_scores_the_same() {
+    let (db, scan) = setup("plan");
+    let depth = s(&scan.join("depth.png")).to_string();
+    let intr = s(&scan.join("intrinsics.json")).to_string();
+    let cam = s(&scan.join("camera_pose.json")).to_string();
+    let out = scan.join("planned.json");
+    let png = scan.join("explain.png");
+    let o = graspmatch(&[
+        "plan",
+        "--db",
+        s(&db),
+        "--preset",
+        "relaxed",
+        "--top",
+        "5",
+        "--candidates",
+        "120",
+        "--depth",
+        &depth,
+        "--intrinsics",
+        &intr,
+        "--camera-pose",
+        &cam,
+        "--out",
+        s(&out),
+        "--explain",
+        "p0",
+        "--explain-png",
+        s(&png),
+    ]);
+    ok(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("grasp p0") && err.contains("entry"), "{err}");
+    assert!(image::open(&png).is_ok());
+    let planned: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).expect("read")).expect("json");
+    let grasps = planned["grasps"].as_array().expect("grasps");
+    assert!(!grasps.is_empty() && grasps.len() <= 5);
+    let scores: Vec<f64> = grasps
+        .iter()
+        .map(|g| g["score"].as_f64().expect("score"))
+        .collect();
+    assert!(scores.windows(2).all(|w| w[0] >= w[1]), "{scores:?}");
+    // The plan's output is a grasps file: evaluate gives the same scores for the same data.
+    let o = graspmatch(&[
+        "evaluate",
+        "--db",
+        s(&db),
+        "--preset",
+        "relaxed",
+        "--grasps",
+        s(&out),
+        "--depth",
+        &depth,
+        "--intrinsics",
+        &intr,
+        "--camera-pose",
+        &cam,
+    ]);
+    let ev: serde_json::Value = serde_json::from_str(&ok(&o)).expect("json");
+    for (g, e) in grasps.iter().zip(ev["scores"].as_array().expect("scores")) {
+        assert_eq!(g["id"], e["id"]);
+        assert!(
+            (g["score"].as_f64().expect("s") - e["score"].as_f64().expect("s")).abs() < 1e-9,
+            "{g} vs {e}"
+        );
+    }
+    // A region with nothing in it.
+    let o = graspmatch(&[
+        "plan",
+        "--db",
+        s(&db),
+        "--region",
+        "5,5,5,6,6,6",
+        "--depth",
+        &depth,
+        "--intrinsics",
+        &intr,
+        "--camera-pose",
+        &cam,
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}

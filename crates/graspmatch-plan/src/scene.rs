@@ -1,0 +1,183 @@
+//! Segmenting a tabletop: the support plane by RANSAC, the objects on it by Euclidean
+//! clustering, and surface normals by local principal components.
+
+use glam::{Mat3, Vec3};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::index::PointIndex;
+
+/// A plane `normal · p = offset`, `normal` a unit vector pointing to the side the sensor
+/// is on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plane {
+    /// Unit normal, towards the sensor.
+    pub normal: Vec3,
+    /// Offset, metres.
+    pub offset: f32,
+}
+
+impl Plane {
+    /// Signed distance of `p` (positive on the sensor's side), metres.
+    pub fn distance(&self, p: Vec3) -> f32 {
+        self.normal.dot(p) - self.offset
+    }
+}
+
+/// The dominant plane of `points` by RANSAC (`iterations` tries, inliers within
+/// `threshold_m`), refined by least squares on its inliers, oriented towards `sensor`.
+/// `None` when fewer than 3 points or no plane holds 10 % of them.
+pub fn fit_plane(
+    points: &[Vec3],
+    sensor: Vec3,
+    threshold_m: f32,
+    iterations: usize,
+    seed: u64,
+) -> Option<Plane> {
+    if points.len() < 3 {
+        return None;
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut best: Option<(usize, Plane)> = None;
+    // Score on a subsample: planes are big.
+    let step = (points.len() / 20_000).max(1);
+    for _ in 0..iterations {
+        let a = points[rng.random_range(0..points.len())];
+        let b = points[rng.random_range(0..points.len())];
+        let c = points[rng.random_range(0..points.len())];
+        let n = (b - a).cross(c - a);
+        if n.length_squared() < 1e-12 {
+            continue;
+        }
+        let n = n.normalize();
+        let plane = Plane {
+            normal: n,
+            offset: n.dot(a),
+        };
+        let count = points
+            .iter()
+            .step_by(step)
+            .filter(|&&p| plane.distance(p).abs() < threshold_m)
+            .count();
+        if best.is_none_or(|(c, _)| count > c) {
+            best = Some((count, plane));
+        }
+    }
+    let (count, plane) = best?;
+    if count * step * 10 < points.len() {
+        return None;
+    }
+    // Least squares on the inliers: the normal is the smallest principal axis.
+    let inliers: Vec<Vec3> = points
+        .iter()
+        .copied()
+        .filter(|&p| plane.distance(p).abs() < threshold_m)
+        .collect();
+    let (centroid, axes, _) = pca(&inliers);
+    let mut n = axes.z_axis;
+    if n.dot(sensor - centroid) < 0.0 {
+        n = -n;
+    }
+    Some(Plane {
+        normal: n,
+        offset: n.dot(centroid),
+    })
+}
+
+/// Centroid, principal axes (columns, by decreasing variance) and variances of `pts`.
+pub fn pca(pts: &[Vec3]) -> (Vec3, Mat3, Vec3) {
+    let n = pts.len().max(1) as f32;
+    let c = pts.iter().copied().sum::<Vec3>() / n;
+    let mut cov = Mat3::ZERO;
+    for &p in pts {
+        let d = p - c;
+        cov += Mat3::from_cols(d * d.x, d * d.y, d * d.z);
+    }
+    cov *= 1.0 / n;
+    let eig = parry3d::math::SymmetricEigen3::new(cov);
+    let mut idx = [0usize, 1, 2];
+    let vals = eig.eigenvalues;
+    idx.sort_by(|&a, &b| vals[b].total_cmp(&vals[a]));
+    let cols = [
+        eig.eigenvectors.col(idx[0]),
+        eig.eigenvectors.col(idx[1]),
+        eig.eigenvectors.col(idx[2]),
+    ];
+    (
+        c,
+        Mat3::from_cols(cols[0], cols[1], cols[2]),
+        Vec3::new(vals[idx[0]], vals[idx[1]], vals[idx[2]]),
+    )
+}
+
+/// Groups `points` (indices `candidates`) into clusters whose members are within `radius_m`
+/// of another member; clusters smaller than `min_points` are dropped. Largest first.
+pub fn clusters(
+    points: &[Vec3],
+    candidates: &[u32],
+    radius_m: f32,
+    min_points: usize,
+) -> Vec<Vec<u32>> {
+    let sub: Vec<Vec3> = candidates.iter().map(|&i| points[i as usize]).collect();
+    let index = PointIndex::new(&sub, radius_m);
+    let mut label = vec![u32::MAX; sub.len()];
+    let mut out = Vec::new();
+    for start in 0..sub.len() {
+        if label[start] != u32::MAX {
+            continue;
+        }
+        let id = out.len() as u32;
+        let mut stack = vec![start as u32];
+        label[start] = id;
+        let mut members = Vec::new();
+        while let Some(i) = stack.pop() {
+            members.push(candidates[i as usize]);
+            let p = sub[i as usize];
+            index.near(p, radius_m, |j| {
+                if label[j as usize] == u32::MAX
+                    && sub[j as usize].distance_squared(p) <= radius_m * radius_m
+                {
+                    label[j as usize] = id;
+                    stack.push(j);
+                }
+            });
+        }
+        out.push(members);
+    }
+    out.retain(|c| c.len() >= min_points);
+    out.sort_by_key(|c| std::cmp::Reverse(c.len()));
+    out
+}
+
+/// A surface normal (towards `sensor`) and the local principal frame at each point of
+/// `ids`, from the points of `points` within `radius_m`: `(normal, major axis)`.
+pub fn normals(
+    points: &[Vec3],
+    index: &PointIndex,
+    ids: &[u32],
+    sensor: Vec3,
+    radius_m: f32,
+) -> Vec<Option<(Vec3, Vec3)>> {
+    use rayon::prelude::*;
+    ids.par_iter()
+        .map(|&i| {
+            let p = points[i as usize];
+            let mut nb = Vec::new();
+            index.near(p, radius_m, |j| {
+                let q = points[j as usize];
+                if q.distance_squared(p) <= radius_m * radius_m {
+                    nb.push(q);
+                }
+            });
+            if nb.len() < 6 {
+                return None;
+            }
+            let (_, axes, _) = pca(&nb);
+            let mut n = axes.z_axis;
+            if n.dot(sensor - p) < 0.0 {
+                n = -n;
+            }
+            Some((n, axes.x_axis))
+        })
+        .collect()
+}

@@ -1,0 +1,151 @@
+//! Planning end to end on simulated scenes of generated objects.
+
+use std::sync::atomic::AtomicBool;
+
+use glam::Vec3;
+use graspmatch_core::{GridDatabase, GridSpec, Gripper, MatchConfig, Matcher};
+use graspmatch_geometry::Mesh;
+use graspmatch_geometry::dataset::{DatasetParams, build_object};
+use graspmatch_geometry::quality::{QualityParams, evaluate};
+use graspmatch_geometry::stable::stable_poses;
+use graspmatch_plan::scene::{clusters, fit_plane};
+use graspmatch_plan::{PlanParams, plan};
+use graspmatch_sensor::simulate::{NoiseModel, SimScene};
+use graspmatch_sensor::{Intrinsics, Observations, View, look_at};
+
+fn shapes() -> Vec<Mesh> {
+    vec![
+        Mesh::cuboid(Vec3::new(0.025, 0.04, 0.06)),
+        Mesh::cylinder(0.03, 0.11, 40),
+        Mesh::cuboid(Vec3::new(0.02, 0.05, 0.035)),
+    ]
+}
+
+fn database(spec: &GridSpec) -> GridDatabase {
+    let params = DatasetParams {
+        good_per_object: 25,
+        bad_per_object: 27,
+        colliding_per_object: 4,
+        max_candidates: 800,
+        ..DatasetParams::default()
+    };
+    let mut db = GridDatabase::new(spec.clone());
+    for (i, m) in shapes().iter().enumerate() {
+        let d = build_object(
+            m,
+            &Gripper::pr2(),
+            spec,
+            &params,
+            i as u64,
+            &AtomicBool::new(false),
+        )
+        .expect("build");
+        for s in &d.samples {
+            db.push(&s.pyramid, if s.quality.is_good() { 1.0 } else { 0.0 })
+                .expect("push");
+        }
+    }
+    db
+}
+
+/// The shapes resting on the table in their most probable pose, side by side.
+fn scene(order: &[usize]) -> Vec<Mesh> {
+    let mut y = -0.12;
+    order
+        .iter()
+        .map(|&i| {
+            let m = &shapes()[i];
+            let p = stable_poses(m, 1, 0.0).expect("pose")[0].table_from_object;
+            let placed = m.transformed(|v| p.transform_point(v));
+            let (lo, hi) = placed.bounds();
+            let out = placed.translated(Vec3::new(-0.5 * (lo.x + hi.x), y - lo.y, 0.0));
+            y += hi.y - lo.y + 0.06;
+            out
+        })
+        .collect()
+}
+
+#[test]
+fn segmentation_finds_the_table_and_each_object() {
+    let objects = scene(&[0, 1, 2]);
+    let sim = SimScene::new(&objects, Some(0.0)).expect("sim");
+    let cam = look_at(Vec3::new(0.6, -0.2, 0.5), Vec3::new(0.0, 0.0, 0.04));
+    let img = sim.render(&Intrinsics::vga(), &cam, &NoiseModel::kinect(), 2);
+    let obs = Observations::new(vec![View::Depth {
+        image: img,
+        world_from_camera: cam,
+    }])
+    .expect("obs");
+    let pts: Vec<Vec3> = obs.points().collect();
+    let plane = fit_plane(&pts, cam.translation, 0.008, 300, 1).expect("a plane");
+    assert!(
+        plane.normal.dot(Vec3::Z) > 0.99 && plane.offset.abs() < 0.005,
+        "{plane:?}"
+    );
+    let above: Vec<u32> = (0..pts.len() as u32)
+        .filter(|&i| plane.distance(pts[i as usize]) > 0.008)
+        .collect();
+    assert_eq!(clusters(&pts, &above, 0.01, 80).len(), 3);
+}
+
+#[test]
+fn planned_grasps_are_collision_free_and_mostly_good() {
+    let spec = GridSpec::zhang2011();
+    let db = database(&spec);
+    let matcher =
+        Matcher::new(db.view(), MatchConfig::relaxed(), &Gripper::pr2()).expect("matcher");
+    let (mut good_best, mut scenes) = (0, 0);
+    for (k, order) in [[0usize, 1, 2], [2, 0, 1], [1, 2, 0]].iter().enumerate() {
+        let objects = scene(order);
+        let sim = SimScene::new(&objects, Some(0.0)).expect("sim");
+        let eye = [
+            Vec3::new(0.6, -0.2, 0.5),
+            Vec3::new(0.1, 0.6, 0.55),
+            Vec3::new(-0.55, -0.3, 0.45),
+        ][k];
+        let cam = look_at(eye, Vec3::new(0.0, 0.0, 0.04));
+        let img = sim.render(&Intrinsics::vga(), &cam, &NoiseModel::kinect(), k as u64);
+        let obs = Observations::new(vec![View::Depth {
+            image: img,
+            world_from_camera: cam,
+        }])
+        .expect("obs");
+        let params = PlanParams {
+            candidates: 150,
+            top_k: 5,
+            seed: k as u64,
+            ..PlanParams::default()
+        };
+        let result = plan(&obs, &matcher, &Gripper::pr2(), &params).expect("plan");
+        assert!(!result.grasps.is_empty());
+        for g in &result.grasps {
+            assert!(
+                !sim.scene().gripper_collides(&Gripper::pr2(), &g.pose),
+                "scene {k}: a returned grasp collides with the true meshes"
+            );
+        }
+        // Scores are sorted best first.
+        assert!(
+            result
+                .grasps
+                .windows(2)
+                .all(|w| w[0].evaluation.score >= w[1].evaluation.score)
+        );
+        let q = evaluate(
+            sim.scene(),
+            &Gripper::pr2(),
+            &result.grasps[0].pose,
+            &QualityParams::default(),
+        );
+        eprintln!(
+            "scene {k}: best grasp score {:.2}, true quality {:.1}",
+            result.grasps[0].evaluation.score, q.energy
+        );
+        scenes += 1;
+        good_best += q.is_good() as usize;
+    }
+    assert!(
+        2 * good_best > scenes,
+        "the best grasp was good in {good_best} of {scenes} scenes"
+    );
+}

@@ -1,0 +1,155 @@
+//! `graspmatch plan`: candidate grasps from a scene, scored, best first.
+
+use anyhow::{Context, bail};
+use graspmatch_db::Database;
+use graspmatch_plan::{PlanParams, plan};
+use graspmatch_render::{RenderOptions, render_grid, side_by_side, write_png};
+use graspmatch_sensor::PoseJson;
+
+use crate::cli::PlanArgs;
+use crate::grasps_io::{GraspRecord, GraspsFile, write_json_out};
+
+/// Runs `plan`.
+pub fn run(args: PlanArgs) -> anyhow::Result<()> {
+    let db = Database::open(&args.db)?;
+    let matcher = crate::evaluate::open_matcher(&db, &args.source, None)?;
+    let gripper = db.metadata().gripper.clone();
+    let obs = args.sensor.load()?;
+    if args.top == 0 || args.candidates == 0 {
+        bail!("--top and --candidates must be at least 1");
+    }
+    let region = match &args.region {
+        Some(r)
+            if r.len() == 6
+                && r.iter().all(|x| x.is_finite())
+                && r[0] <= r[3]
+                && r[1] <= r[4]
+                && r[2] <= r[5] =>
+        {
+            Some([[r[0], r[1], r[2]], [r[3], r[4], r[5]]])
+        }
+        Some(_) => bail!("--region needs xmin,ymin,zmin,xmax,ymax,zmax with min <= max"),
+        None => None,
+    };
+    let params = PlanParams {
+        top_k: args.top,
+        candidates: args.candidates,
+        seed: args.seed,
+        region,
+        cluster: args.cluster,
+        ..PlanParams::default()
+    };
+    let result = plan(&obs, &matcher, &gripper, &params)?;
+    let t = result.timings;
+    eprintln!(
+        "graspmatch plan: {} objects, {} candidates scored; segmentation {:.0} ms, sampling {:.0} ms, extraction {:.0} ms, matching {:.0} ms",
+        result.clusters.len(),
+        result.scored,
+        t.segmentation.as_secs_f64() * 1e3,
+        t.sampling.as_secs_f64() * 1e3,
+        t.extraction.as_secs_f64() * 1e3,
+        t.matching.as_secs_f64() * 1e3
+    );
+    let file = GraspsFile {
+        frame: "world".into(),
+        grasps: result
+            .grasps
+            .iter()
+            .enumerate()
+            .map(|(i, g)| {
+                let p = PoseJson::from_pose(&g.pose);
+                GraspRecord {
+                    id: format!("p{i}"),
+                    position: p.position,
+                    orientation: p.orientation,
+                    score: Some(g.evaluation.score),
+                }
+            })
+            .collect(),
+    };
+    if let Some(id) = &args.explain {
+        let i = file
+            .grasps
+            .iter()
+            .position(|g| &g.id == id)
+            .with_context(|| {
+                format!(
+                    "--explain {id}: no such returned grasp (p0 to p{})",
+                    file.grasps.len().saturating_sub(1)
+                )
+            })?;
+        explain(
+            &db,
+            &obs,
+            &result.grasps[i],
+            id,
+            args.explain_png.as_deref(),
+        )?;
+    }
+    write_json_out(args.out.as_deref(), &file)
+}
+
+fn explain(
+    db: &Database,
+    obs: &graspmatch_sensor::Observations,
+    g: &graspmatch_plan::PlannedGrasp,
+    id: &str,
+    png: Option<&std::path::Path>,
+) -> anyhow::Result<()> {
+    let e = &g.evaluation;
+    eprintln!(
+        "grasp {id}: score {:.3} ({:?}), {:.0}% of cells known, {} neighbours",
+        e.score,
+        e.status,
+        100.0 * e.known_fraction,
+        e.neighbours.len()
+    );
+    let view = db.view()?;
+    let meta = db.metadata();
+    for n in e.neighbours.iter().take(10) {
+        let m = db.entry(n.entry as usize).unwrap_or_default();
+        let object = meta
+            .sources
+            .get(m.object as usize)
+            .map_or("?", |s| s.name.as_str());
+        eprintln!(
+            "  entry {:>6}  {:<30} {:<4} quality {:>6.1}  distance {:>8.2}  weight {:.2}",
+            n.entry,
+            object,
+            if n.label > 0.5 { "good" } else { "bad" },
+            m.quality,
+            n.distance,
+            n.weight
+        );
+    }
+    if let Some(path) = png {
+        let spec = view.spec().clone();
+        let opts = RenderOptions {
+            size_px: 360,
+            ..RenderOptions::default()
+        };
+        let query = obs.extract(&g.pose, &spec);
+        let mut images = vec![(
+            render_grid(&query, spec.side_m(), Some(&meta.gripper), &opts),
+            Some([60, 100, 230]),
+        )];
+        for n in e.neighbours.iter().take(4) {
+            let p = view.pyramid(n.entry as usize)?;
+            let color = if n.label > 0.5 {
+                [30, 150, 60]
+            } else {
+                [210, 40, 40]
+            };
+            images.push((
+                render_grid(p.finest(), spec.side_m(), Some(&meta.gripper), &opts),
+                Some(color),
+            ));
+        }
+        write_png(&side_by_side(&images, 12), path).with_context(|| path.display().to_string())?;
+        eprintln!(
+            "  wrote {} (query outlined blue, then its best matches: good green, bad red)",
+            path.display()
+        );
+    }
+    Ok(())
+}
