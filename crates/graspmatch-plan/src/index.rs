@@ -4,17 +4,39 @@ use std::collections::HashMap;
 
 use glam::Vec3;
 
+/// A multiply-and-fold hash for bucket keys: the keys are small integers, not adversarial,
+/// and SipHash's cost dominated the collision checks.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct KeyHasher(u64);
+
+impl std::hash::Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        let h = self.0.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        h ^ (h >> 32)
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 << 8 | b as u64).rotate_left(5) ^ self.0;
+        }
+    }
+    fn write_i32(&mut self, i: i32) {
+        self.0 = (self.0.rotate_left(21) ^ i as u32 as u64).wrapping_mul(0x2545_F491_4F6C_DD1D);
+    }
+}
+
+type Buckets = HashMap<(i32, i32, i32), Vec<u32>, std::hash::BuildHasherDefault<KeyHasher>>;
+
 /// Points bucketed into cubes of side `cell` metres.
 #[derive(Debug, Clone)]
 pub struct PointIndex {
     cell: f32,
-    buckets: HashMap<(i32, i32, i32), Vec<u32>>,
+    buckets: Buckets,
 }
 
 impl PointIndex {
     /// Indexes `points` with buckets of `cell` metres.
     pub fn new(points: &[Vec3], cell: f32) -> Self {
-        let mut buckets: HashMap<(i32, i32, i32), Vec<u32>> = HashMap::new();
+        let mut buckets: Buckets = HashMap::with_hasher(Default::default());
         for (i, &p) in points.iter().enumerate() {
             buckets
                 .entry(Self::key(p, cell))

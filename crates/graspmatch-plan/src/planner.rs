@@ -24,7 +24,9 @@ use crate::scene::{Plane, clusters, fit_plane, normals};
 pub struct PlanParams {
     /// Grasps returned, best first.
     pub top_k: usize,
-    /// Candidates scored (after collision filtering), at most.
+    /// Candidates generated (free of observed points and of the table), at most; those
+    /// whose fingers or palm would enter unseen space next to an observed surface are
+    /// dropped after grid extraction, the rest are scored.
     pub candidates: usize,
     /// Seed of every random choice.
     pub seed: u64,
@@ -154,6 +156,8 @@ pub fn rejected(
             + gripper.palm_width_m
             + gripper.max_opening_m);
     let (mut hit, mut inside) = (false, 0usize);
+    // Points within 2 mm of a box face are not counted as inside it (noise on a surface the
+    // fingers just touch); the grid test after extraction catches hidden surfaces.
     let shrink = 0.002;
     let within = |b: &graspmatch_core::Aabb, p: Vec3| {
         (0..3).all(|a| p[a] > b.min[a] + shrink && p[a] < b.max[a] - shrink)
@@ -229,6 +233,20 @@ pub fn plan(
     timings.segmentation = t.elapsed();
 
     let t = Instant::now();
+    // Collision checks look at what stands on the table: table points are covered by the
+    // plane test, and there are far more of them.
+    // One point per 3 mm voxel is plenty for a collision test at the gripper's scale.
+    let mut seen = std::collections::HashSet::new();
+    let standing: Vec<Vec3> = points
+        .iter()
+        .copied()
+        .filter(|&p| plane.is_none_or(|pl| pl.distance(p) > params.plane_threshold_m))
+        .filter(|&p| {
+            let v = (p / 0.003).floor();
+            seen.insert((v.x as i32, v.y as i32, v.z as i32))
+        })
+        .collect();
+    let standing_index = PointIndex::new(&standing, 0.02);
     let index = PointIndex::new(&points, 0.02);
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
     let mut pool: Vec<(usize, u32)> = chosen
@@ -262,8 +280,8 @@ pub fn plan(
                                 for &d in &params.depths_m {
                                     let pose = gripper_pose(points[i as usize] + x * d, x, y);
                                     if !rejected(
-                                        &points,
-                                        &index,
+                                        &standing,
+                                        &standing_index,
                                         plane.as_ref(),
                                         gripper,
                                         &pose,

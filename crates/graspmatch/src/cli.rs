@@ -459,7 +459,8 @@ pub struct PlanArgs {
     /// How many grasps to return, best first.
     #[arg(long, default_value_t = 10)]
     pub top: usize,
-    /// Candidates to score (after collision filtering), at most.
+    /// Candidates to generate (free of observed points and the table), at most; those
+    /// reaching into unseen space next to a surface are dropped before scoring.
     #[arg(long, default_value_t = 500)]
     pub candidates: usize,
     /// Where to write the grasps file (default: standard output).
