@@ -255,19 +255,7 @@ fn load_ply(path: &Path) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), GeometryError> {
     let ply = Parser::<DefaultElement>::new()
         .read_ply(&mut f)
         .map_err(|e| bad(format!("not a readable PLY file: {e}")))?;
-    let scalar = |p: Option<&Property>| -> Option<f32> {
-        Some(match p? {
-            Property::Float(x) => *x,
-            Property::Double(x) => *x as f32,
-            Property::Int(x) => *x as f32,
-            Property::UInt(x) => *x as f32,
-            Property::Short(x) => *x as f32,
-            Property::UShort(x) => *x as f32,
-            Property::Char(x) => *x as f32,
-            Property::UChar(x) => *x as f32,
-            _ => return None,
-        })
-    };
+    let scalar = |p: Option<&Property>| ply_number(p?).map(|x| x as f32);
     let verts = ply
         .payload
         .get("vertex")
@@ -303,4 +291,20 @@ fn load_ply(path: &Path) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), GeometryError> {
         }
     }
     Ok((vertices, triangles))
+}
+
+/// The number a scalar PLY property holds, as `f64` (`None` for lists).
+pub fn ply_number(p: &ply_rs_bw::ply::Property) -> Option<f64> {
+    use ply_rs_bw::ply::Property;
+    Some(match p {
+        Property::Float(x) => *x as f64,
+        Property::Double(x) => *x,
+        Property::Int(x) => *x as f64,
+        Property::UInt(x) => *x as f64,
+        Property::Short(x) => *x as f64,
+        Property::UShort(x) => *x as f64,
+        Property::Char(x) => *x as f64,
+        Property::UChar(x) => *x as f64,
+        _ => return None,
+    })
 }

@@ -220,19 +220,7 @@ fn read_ply(path: &Path) -> Result<CloudFile, SensorError> {
         .payload
         .get("vertex")
         .ok_or_else(|| SensorError::bad(path, "no vertex element"))?;
-    let num = |p: Option<&Property>| -> Option<f64> {
-        Some(match p? {
-            Property::Float(x) => *x as f64,
-            Property::Double(x) => *x,
-            Property::Int(x) => *x as f64,
-            Property::UInt(x) => *x as f64,
-            Property::Short(x) => *x as f64,
-            Property::UShort(x) => *x as f64,
-            Property::Char(x) => *x as f64,
-            Property::UChar(x) => *x as f64,
-            _ => return None,
-        })
-    };
+    let num = |p: Option<&Property>| graspmatch_geometry::mesh::ply_number(p?);
     let mut points = Vec::with_capacity(verts.len());
     let mut skipped = 0;
     for (i, v) in verts.iter().enumerate() {
