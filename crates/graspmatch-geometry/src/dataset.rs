@@ -39,6 +39,11 @@ pub struct DatasetParams {
     /// Rest the object on a support plane in its stable poses (`false`: free-floating, as
     /// in the paper).
     pub support_plane: bool,
+    /// Share of candidate draws that perturb a known good grasp instead of sampling a new
+    /// antipodal pair, once the good quota is full (they supply near misses).
+    pub perturb_share: f64,
+    /// The same share while good grasps are still wanted.
+    pub perturb_share_while_good: f64,
     /// Most stable poses used per object.
     pub max_stable_poses: usize,
     /// Least probability of a stable pose to use it (the most probable is always used).
@@ -58,6 +63,8 @@ impl Default for DatasetParams {
             colliding_per_object: 10,
             max_candidates: 4000,
             support_plane: true,
+            perturb_share: 0.7,
+            perturb_share_while_good: 0.3,
             max_stable_poses: 3,
             min_pose_probability: 0.05,
             sampling: SamplingParams::default(),
@@ -182,7 +189,11 @@ pub fn build_object(
         // Mostly antipodal draws; a share of perturbed ones for the bad range.
         let want_good = good.len() < params.good_per_object;
         let pose = match (
-            rng.random_bool(if want_good { 0.7 } else { 0.3 }),
+            rng.random_bool(if want_good {
+                1.0 - params.perturb_share_while_good
+            } else {
+                1.0 - params.perturb_share
+            }),
             last_antipodal[pi],
         ) {
             (false, Some(base)) => Some(perturb(&base, &params.sampling, &mut rng)),
