@@ -488,3 +488,64 @@ pub fn run_extract(args: crate::cli::BenchExtractArgs) -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+/// Runs `bench plan`: the bench scene, planned with the paper's parameters and with the
+/// relaxed preset.
+pub fn run_plan(args: crate::cli::BenchPlanArgs) -> anyhow::Result<()> {
+    use graspmatch_core::MatchConfig;
+    use graspmatch_plan::{PlanParams, plan};
+    let spec = graspmatch_core::GridSpec::zhang2011();
+    let (view, _, _) = bench_scene(1)?;
+    let obs = graspmatch_sensor::Observations::new(vec![view])?;
+    let holder = match &args.db {
+        Some(p) => Holder::File(Box::new(graspmatch_db::Database::open(p)?)),
+        None => Holder::Synthetic(synthetic_db(&spec, args.db_grids.max(1), 1)?),
+    };
+    let (db_view, gripper) = match &holder {
+        Holder::Synthetic(db) => (db.view(), Gripper::pr2()),
+        Holder::File(db) => (db.view()?, db.metadata().gripper.clone()),
+    };
+    for (name, config) in [
+        ("zhang2011", MatchConfig::zhang2011()),
+        ("relaxed", MatchConfig::relaxed()),
+    ] {
+        let matcher = Matcher::new(db_view.clone(), config, &gripper)?;
+        let t = Instant::now();
+        let params = PlanParams {
+            candidates: args.candidates,
+            ..PlanParams::default()
+        };
+        let r = plan(&obs, &matcher, &gripper, &params)?;
+        let total = t.elapsed().as_secs_f64() * 1e3;
+        let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+        let fig = serde_json::json!({
+            "parameters": name,
+            "db_grids": db_view.len(),
+            "threads": rayon::current_num_threads(),
+            "candidates_generated": args.candidates,
+            "candidates_scored": r.scored,
+            "returned": r.grasps.len(),
+            "ms_segmentation": ms(r.timings.segmentation),
+            "ms_sampling": ms(r.timings.sampling),
+            "ms_extraction": ms(r.timings.extraction),
+            "ms_matching": ms(r.timings.matching),
+            "ms_total": total,
+        });
+        if args.json {
+            println!("{fig}");
+        } else {
+            println!(
+                "bench plan ({name}, {} grids, {} threads): {} candidates scored, top {} in {total:.0} ms = segmentation {:.0} + sampling {:.0} + extraction {:.0} + matching {:.0} ms",
+                db_view.len(),
+                rayon::current_num_threads(),
+                r.scored,
+                r.grasps.len(),
+                ms(r.timings.segmentation),
+                ms(r.timings.sampling),
+                ms(r.timings.extraction),
+                ms(r.timings.matching)
+            );
+        }
+    }
+    Ok(())
+}

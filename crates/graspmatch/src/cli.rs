@@ -131,6 +131,26 @@ pub enum BenchCommand {
     /// Grid extraction speed: one simulated 640x480 view, many grasps; and `evaluate` end
     /// to end.
     Extract(BenchExtractArgs),
+    /// Planning speed: one simulated 640x480 view of three objects to the top 10 grasps,
+    /// time per stage.
+    Plan(BenchPlanArgs),
+}
+
+/// Arguments of `graspmatch bench plan`.
+#[derive(Debug, Args)]
+pub struct BenchPlanArgs {
+    /// A database; without it, a synthetic one of --db-grids grids.
+    #[arg(long)]
+    pub db: Option<PathBuf>,
+    /// Size of the synthetic database.
+    #[arg(long, default_value_t = 13_225)]
+    pub db_grids: usize,
+    /// Candidates to generate.
+    #[arg(long, default_value_t = 500)]
+    pub candidates: usize,
+    /// Print one JSON object per parameter set instead of a table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `graspmatch bench extract`.

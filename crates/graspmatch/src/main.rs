@@ -103,5 +103,6 @@ fn run(cli: cli::Cli) -> anyhow::Result<()> {
         cli::Command::Plan(args) => plan_cmd::run(args),
         cli::Command::Scan(args) => scan_cmd::run(args),
         cli::Command::Bench(cli::BenchCommand::Extract(args)) => bench::run_extract(args),
+        cli::Command::Bench(cli::BenchCommand::Plan(args)) => bench::run_plan(args),
     }
 }

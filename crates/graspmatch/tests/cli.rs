@@ -103,3 +103,35 @@ fn bench_match_json_has_the_tracked_figures() {
         2.0 * 8.0 * (1000.0 + 245.0 + 16.0 + 2.0) + 4.0
     );
 }
+
+#[test]
+fn bench_plan_json_prints_stage_times() {
+    let o = graspmatch(&[
+        "bench",
+        "plan",
+        "--db-grids",
+        "150",
+        "--candidates",
+        "40",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("JSON line"))
+        .collect();
+    assert_eq!(lines.len(), 2);
+    for v in lines {
+        for key in [
+            "ms_segmentation",
+            "ms_sampling",
+            "ms_extraction",
+            "ms_matching",
+            "ms_total",
+        ] {
+            assert!(v[key].as_f64().is_some_and(|x| x >= 0.0), "{key}: {v}");
+        }
+        assert!(v["candidates_scored"].as_u64().is_some_and(|n| n > 0));
+    }
+}
