@@ -71,6 +71,8 @@ pub struct Record {
     /// Whether the scan saw the closing region (at least half of its cells known); always
     /// true for ideal grids.
     pub closing_seen: bool,
+    /// The database-free baseline's score of the same grid ([`crate::baseline`]).
+    pub baseline: f64,
 }
 
 impl Record {
@@ -80,6 +82,14 @@ impl Record {
             score: self.score,
             good: self.good,
             quality: self.quality,
+        }
+    }
+
+    /// The baseline's score as a metrics sample.
+    pub fn baseline_scored(&self) -> Scored {
+        Scored {
+            score: self.baseline,
+            ..self.scored()
         }
     }
 }
@@ -122,6 +132,7 @@ pub fn ideal(
     let ranges = object_ranges(db)?;
     let view = db.view()?;
     let spec = view.spec().clone();
+    let baseline = crate::baseline::Baseline::new(&spec, &db.metadata().gripper);
     (0..db.len())
         .step_by(stride.max(1))
         .collect::<Vec<_>>()
@@ -130,6 +141,7 @@ pub fn ideal(
             let meta = db.entry(e).unwrap_or_default();
             let p = view.pyramid(e)?;
             let q = Pyramid::from_finest(&spec, hide_interior(p.finest()))?;
+            let base = baseline.score(q.finest());
             let excluded = match protocol {
                 Protocol::LeaveOneGraspOut => e as u32..e as u32 + 1,
                 Protocol::LeaveOneObjectOut => ranges[meta.object as usize].clone(),
@@ -145,6 +157,7 @@ pub fn ideal(
                 known_fraction: ev.known_fraction,
                 view: 0,
                 closing_seen: true,
+                baseline: base,
             })
         })
         .collect()
@@ -223,6 +236,7 @@ pub fn single_view(
     let max_poses = build["max_stable_poses"].as_u64().unwrap_or(3) as usize;
     let min_p = build["min_pose_probability"].as_f64().unwrap_or(0.05) as f32;
     let closing = closing_mask(&spec, &meta.gripper);
+    let baseline = crate::baseline::Baseline::new(&spec, &meta.gripper);
     let mut out = Vec::new();
     for (o, mesh) in meshes.iter().enumerate() {
         let Some(mesh) = mesh else { continue };
@@ -293,6 +307,7 @@ pub fn single_view(
                         .iter()
                         .filter(|&&i| grid.get_linear(i) != Cell::Unknown)
                         .count();
+                    let base = baseline.score(&grid);
                     let q = Pyramid::from_finest(&spec, grid)?;
                     let excluded = match params.protocol {
                         Protocol::LeaveOneGraspOut => e..e + 1,
@@ -309,6 +324,7 @@ pub fn single_view(
                         known_fraction: ev.known_fraction,
                         view: v as u32,
                         closing_seen: 2 * seen >= closing.len(),
+                        baseline: base,
                     })
                 })
                 .collect::<Result<_, ExperimentError>>()?;

@@ -3,6 +3,7 @@
 //! The paper's experiments (section IV) and the questions it leaves open, with their metrics
 //! and plots: leave-one-out on ideal grids, single-view scans, database size, pruning.
 
+pub mod baseline;
 pub mod experiments;
 pub mod metrics;
 pub mod plots;

@@ -27,14 +27,18 @@ pub struct Group {
     pub no_match: usize,
     /// Queries scored `all_unknown`.
     pub all_unknown: usize,
+    /// The database-free baseline's figures on the same grasps.
+    pub baseline: Summary,
 }
 
 /// A group of `records`.
 pub fn group(name: &str, records: &[&Record]) -> Group {
     let scored: Vec<Scored> = records.iter().map(|r| r.scored()).collect();
+    let base: Vec<Scored> = records.iter().map(|r| r.baseline_scored()).collect();
     Group {
         name: name.into(),
         summary: summarise(&scored),
+        baseline: summarise(&base),
         no_match: records
             .iter()
             .filter(|r| r.status == graspmatch_core::Status::NoMatch)
@@ -109,15 +113,18 @@ pub fn markdown(reports: &[Report]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| experiment | group | grasps (good) | no match | ROC AUC | AP | FP@0.5 | FN@0.5 | FP@0.7 | FN@0.7 | FP@0.9 | FN@0.9 |"
+        "| experiment | group | grasps (good) | no match | ROC AUC | AP | FP@0.5 | FN@0.5 | FP@0.7 | FN@0.7 | FP@0.9 | FN@0.9 | baseline AUC | baseline AP |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     for r in reports {
         for g in &r.groups {
             let t = &g.summary.thresholds;
             let _ = writeln!(
                 s,
-                "| {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 r.experiment,
                 g.name,
                 g.summary.grasps,
@@ -131,12 +138,14 @@ pub fn markdown(reports: &[Report]) -> String {
                 pct(t[1].false_negative_rate),
                 pct(t[2].false_positive_rate),
                 pct(t[2].false_negative_rate),
+                opt(g.baseline.roc_auc),
+                opt(g.baseline.average_precision),
             );
         }
     }
     let _ = writeln!(
         s,
-        "| paper, ideal grids (IV.A) | all | 13,225 (5,323) | few | – | – | – | – | – | – | ~{} | ~{} |",
+        "| paper, ideal grids (IV.A) | all | 13,225 (5,323) | few | – | – | – | – | – | – | ~{} | ~{} | – | – |",
         pct(PAPER_IDEAL_FP_AT_09),
         pct(PAPER_IDEAL_FN_AT_09)
     );

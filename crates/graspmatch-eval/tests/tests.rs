@@ -79,3 +79,31 @@ fn figures_are_written_as_png_and_svg() {
     .expect("lines");
     assert!(image::open(d.join("lines.png")).is_ok());
 }
+
+#[test]
+fn baseline_scores_by_hand() {
+    use graspmatch_core::{Cell, GridSpec, Gripper, TriGrid};
+    use graspmatch_eval::baseline::Baseline;
+    let spec = GridSpec::zhang2011();
+    let b = Baseline::new(&spec, &Gripper::pr2());
+    let n = spec.finest();
+    let at = |p: [f32; 3]| spec.cell_of_point(0, p).expect("in grid");
+    // Nothing seen: 0.5. Empty everywhere: nothing to hold, 0.
+    assert_eq!(b.score(&TriGrid::unknown(n)), 0.5);
+    assert_eq!(b.score(&TriGrid::empty(n)), 0.0);
+    // A 3 cm slab across the closing region, free fingers: 1.
+    let slab = TriGrid::from_fn(n, |i, j, k| {
+        let c = spec.cell_centre(0, [i, j, k]);
+        if c[1].abs() < 0.015 && c[0] > -0.021 {
+            Cell::Occupied
+        } else {
+            Cell::Empty
+        }
+    });
+    assert_eq!(b.score(&slab), 1.0);
+    // The same with one occupied cell in a finger: the open gripper collides, 0.
+    let mut hit = slab.clone();
+    let f = at([0.0, 0.046, 0.0]);
+    hit.set(f[0], f[1], f[2], Cell::Occupied);
+    assert_eq!(b.score(&hit), 0.0);
+}
