@@ -24,9 +24,9 @@ use crate::scene::{Plane, clusters, fit_plane, normals};
 pub struct PlanParams {
     /// Grasps returned, best first.
     pub top_k: usize,
-    /// Candidates generated (free of observed points and of the table), at most; those
-    /// whose fingers or palm would enter unseen space next to an observed surface are
-    /// dropped after grid extraction, the rest are scored.
+    /// Candidates scored, at most: generation goes on until this many are free of observed
+    /// points, of the table, and of unseen space next to an observed surface (or the
+    /// observed surfaces are exhausted).
     pub candidates: usize,
     /// Seed of every random choice.
     pub seed: u64,
@@ -258,6 +258,10 @@ pub fn plan(
     let per_point = params.depths_m.len() * params.rotations.max(1);
     let batch = 256;
     let mut cursor = 0;
+    let spec = matcher.database().spec().clone();
+    let body = body_cells(&spec, gripper);
+    let mut pyramids: Vec<Pyramid> = Vec::new();
+    let mut extraction = Duration::ZERO;
     while cands.len() < params.candidates && cursor < pool.len() {
         let slice = &pool[cursor..(cursor + batch).min(pool.len())];
         cursor += slice.len();
@@ -297,38 +301,36 @@ pub fn plan(
                 out.into_iter()
             })
             .collect();
-        cands.extend(found);
+        // Extract each candidate's grid; drop those reaching into unseen space next to a
+        // surface; keep generating until enough are left to score.
+        let te = Instant::now();
+        let grids: Vec<Option<Pyramid>> = found
+            .par_iter()
+            .map(|(_, pose)| {
+                let g = obs.extract(pose, &spec);
+                if may_collide(&g, &body) {
+                    return Ok(None);
+                }
+                Pyramid::from_finest(&spec, g).map(Some)
+            })
+            .collect::<Result<_, graspmatch_core::CoreError>>()?;
+        extraction += te.elapsed();
+        for (c, g) in found.into_iter().zip(grids) {
+            if let Some(g) = g {
+                cands.push(c);
+                pyramids.push(g);
+            }
+        }
     }
     cands.truncate(params.candidates);
-    timings.sampling = t.elapsed();
+    pyramids.truncate(params.candidates);
+    timings.sampling = t.elapsed() - extraction;
+    timings.extraction = extraction;
     if cands.is_empty() {
         return Err(PlanError::Nothing(
-            "no collision-free candidate grasp on the observed objects".into(),
-        ));
-    }
-
-    let t = Instant::now();
-    let spec = matcher.database().spec().clone();
-    let body = body_cells(&spec, gripper);
-    let grids: Vec<Option<Pyramid>> = cands
-        .par_iter()
-        .map(|(_, pose)| {
-            let g = obs.extract(pose, &spec);
-            if may_collide(&g, &body) {
-                return Ok(None);
-            }
-            Pyramid::from_finest(&spec, g).map(Some)
-        })
-        .collect::<Result<_, graspmatch_core::CoreError>>()?;
-    let (cands, pyramids): (Vec<(usize, Pose)>, Vec<Pyramid>) = cands
-        .into_iter()
-        .zip(grids)
-        .filter_map(|(c, g)| g.map(|g| (c, g)))
-        .unzip();
-    timings.extraction = t.elapsed();
-    if cands.is_empty() {
-        return Err(PlanError::Nothing(
-            "every candidate may collide with what the sensor could not see".into(),
+            "no candidate grasp on the observed objects is free of observed points, the table \
+             and surfaces that continue out of sight"
+                .into(),
         ));
     }
     let t = Instant::now();

@@ -522,7 +522,7 @@ pub fn run_plan(args: crate::cli::BenchPlanArgs) -> anyhow::Result<()> {
             "parameters": name,
             "db_grids": db_view.len(),
             "threads": rayon::current_num_threads(),
-            "candidates_generated": args.candidates,
+            "candidates_asked": args.candidates,
             "candidates_scored": r.scored,
             "returned": r.grasps.len(),
             "ms_segmentation": ms(r.timings.segmentation),

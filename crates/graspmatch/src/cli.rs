@@ -145,7 +145,7 @@ pub struct BenchPlanArgs {
     /// Size of the synthetic database.
     #[arg(long, default_value_t = 13_225)]
     pub db_grids: usize,
-    /// Candidates to generate.
+    /// Candidates to score.
     #[arg(long, default_value_t = 500)]
     pub candidates: usize,
     /// Print one JSON object per parameter set instead of a table.
@@ -479,8 +479,8 @@ pub struct PlanArgs {
     /// How many grasps to return, best first.
     #[arg(long, default_value_t = 10)]
     pub top: usize,
-    /// Candidates to generate (free of observed points and the table), at most; those
-    /// reaching into unseen space next to a surface are dropped before scoring.
+    /// Candidates to score, at most (collision-free against what was seen and against
+    /// unseen space next to observed surfaces).
     #[arg(long, default_value_t = 500)]
     pub candidates: usize,
     /// Where to write the grasps file (default: standard output).
