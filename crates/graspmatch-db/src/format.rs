@@ -23,6 +23,8 @@ pub mod kind {
     pub const LABELS: u32 = 2;
     /// One entry-metadata record per entry.
     pub const ENTRIES: u32 = 3;
+    /// Optional: one `f32` physics success share per entry (readers that predate it skip it).
+    pub const PHYSICS: u32 = 4;
     /// Grid level `j` (0 = finest) is kind `LEVEL0 + j`.
     pub const LEVEL0: u32 = 16;
 }

@@ -39,5 +39,5 @@ pub use error::DbError;
 pub use format::{FORMAT_VERSION, MAGIC};
 pub use merge::merge;
 pub use meta::{DbMetadata, EntryMeta, SourceMesh};
-pub use reader::Database;
-pub use writer::write;
+pub use reader::{Database, LabelSet};
+pub use writer::{write, write_with_physics};

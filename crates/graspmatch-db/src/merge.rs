@@ -7,10 +7,10 @@ use graspmatch_core::GridDatabase;
 use crate::error::DbError;
 use crate::meta::{DbMetadata, EntryMeta};
 use crate::reader::Database;
-use crate::writer::write;
+use crate::writer::write_with_physics;
 
 /// Writes to `out` the concatenation of `inputs`, in order. They must share the grid spec,
-/// the gripper and the label kind; source meshes listed by several inputs with the same
+/// the gripper and the label kind (physics labels are carried when every input has them); source meshes listed by several inputs with the same
 /// digest are listed once, and entries point at the merged list.
 pub fn merge(inputs: &[Database], out: &Path) -> Result<(), DbError> {
     let Some(first) = inputs.first() else {
@@ -27,6 +27,8 @@ pub fn merge(inputs: &[Database], out: &Path) -> Result<(), DbError> {
     };
     let mut grids = GridDatabase::new(base.spec.clone());
     let mut entries: Vec<EntryMeta> = Vec::new();
+    let mut physics: Vec<f32> = Vec::new();
+    let with_physics = first.has_physics();
     for db in inputs {
         let m = db.metadata();
         let incompatible = |what: &str| DbError::Corrupt {
@@ -42,8 +44,11 @@ pub fn merge(inputs: &[Database], out: &Path) -> Result<(), DbError> {
         if m.gripper != base.gripper {
             return Err(incompatible("gripper"));
         }
-        if m.label_kind != base.label_kind {
+        if m.label_kind != base.label_kind || db.has_physics() != with_physics {
             return Err(incompatible("label kind"));
+        }
+        if let Some(p) = db.physics_labels()? {
+            physics.extend_from_slice(p);
         }
         let remap: Vec<u32> = m
             .sources
@@ -79,5 +84,11 @@ pub fn merge(inputs: &[Database], out: &Path) -> Result<(), DbError> {
             entries.push(rec);
         }
     }
-    write(out, &grids, &entries, &meta)
+    write_with_physics(
+        out,
+        &grids,
+        &entries,
+        &meta,
+        with_physics.then_some(&physics[..]),
+    )
 }

@@ -20,7 +20,21 @@ pub struct Database {
     meta: DbMetadata,
     labels: Section,
     entries: Section,
+    physics: Option<Section>,
     levels: Vec<Section>,
+    derived_metric: std::sync::OnceLock<Vec<f32>>,
+}
+
+/// Which of a database's label sets to match with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LabelSet {
+    /// The labels the database was built to match with (its first label section).
+    Stored,
+    /// The quality metric's verdict: 1 for energy in [0, 10], else 0 (derived from each
+    /// entry's quality when the stored labels are physics ones).
+    Metric,
+    /// The share of physics trials that held (needs a database built with physics labels).
+    Physics,
 }
 
 impl Database {
@@ -143,6 +157,10 @@ impl Database {
         };
         want(&labels, 4)?;
         want(&entries, ENTRY_RECORD_LEN as u64)?;
+        let physics = sections.iter().find(|s| s.kind == kind::PHYSICS).copied();
+        if let Some(s) = &physics {
+            want(s, 4)?;
+        }
         let mut levels = Vec::new();
         for (j, &cells) in meta.spec.levels().iter().enumerate() {
             let s = find(kind::LEVEL0 + j as u32)?;
@@ -155,9 +173,20 @@ impl Database {
             meta,
             labels,
             entries,
+            physics,
             levels,
+            derived_metric: std::sync::OnceLock::new(),
         };
         db.view()?;
+        if let Some(bad) = db
+            .physics_labels()?
+            .and_then(|p| p.iter().find(|v| !(0.0..=1.0).contains(*v)))
+        {
+            return Err(DbError::Corrupt {
+                path: db.path.clone(),
+                what: format!("physics label {bad} is not a share in [0, 1]"),
+            });
+        }
         Ok(db)
     }
 
@@ -198,26 +227,77 @@ impl Database {
             .map(EntryMeta::decode)
     }
 
-    /// The grids and labels, viewed in place for the matcher.
-    pub fn view(&self) -> Result<DatabaseView<'_>, DbError> {
-        let corrupt = |what: String| DbError::Corrupt {
-            path: self.path.clone(),
-            what,
+    /// True when the file holds physics labels.
+    pub fn has_physics(&self) -> bool {
+        self.physics.is_some()
+    }
+
+    /// The physics success share of every entry, when the file holds them.
+    pub fn physics_labels(&self) -> Result<Option<&[f32]>, DbError> {
+        self.physics
+            .as_ref()
+            .map(|s| {
+                bytemuck::try_cast_slice(self.section(s)).map_err(|e| DbError::Corrupt {
+                    path: self.path.clone(),
+                    what: format!("physics labels: {e}"),
+                })
+            })
+            .transpose()
+    }
+
+    /// The labels of `set`, one per entry: slices of the file, but for metric labels of a
+    /// database that stores physics ones, derived once from the entries' quality.
+    pub fn labels(&self, set: LabelSet) -> Result<&[f32], DbError> {
+        let stored = || -> Result<&[f32], DbError> {
+            bytemuck::try_cast_slice(self.section(&self.labels)).map_err(|e| DbError::Corrupt {
+                path: self.path.clone(),
+                what: format!("labels: {e}"),
+            })
         };
-        let labels: &[f32] = bytemuck::try_cast_slice(self.section(&self.labels))
-            .map_err(|e| corrupt(format!("labels: {e}")))?;
+        match set {
+            LabelSet::Stored => stored(),
+            LabelSet::Metric if self.meta.label_kind != "physics" => stored(),
+            LabelSet::Metric => Ok(self.derived_metric.get_or_init(|| {
+                self.section(&self.entries)
+                    .chunks_exact(ENTRY_RECORD_LEN)
+                    .map(|b| {
+                        let q = EntryMeta::decode(b).quality;
+                        if (0.0..=10.0).contains(&q) { 1.0 } else { 0.0 }
+                    })
+                    .collect()
+            })),
+            LabelSet::Physics => self.physics_labels()?.ok_or_else(|| DbError::Corrupt {
+                path: self.path.clone(),
+                what: format!(
+                    "no physics labels (label kind {:?}): build it with --labels physics or both",
+                    self.meta.label_kind
+                ),
+            }),
+        }
+    }
+
+    /// The grids with the labels of `set`, viewed in place for the matcher.
+    pub fn view_for(&self, set: LabelSet) -> Result<DatabaseView<'_>, DbError> {
+        let labels = self.labels(set)?;
         let levels = self
             .levels
             .iter()
             .map(|s| {
-                bytemuck::try_cast_slice::<u8, u64>(self.section(s))
-                    .map_err(|e| corrupt(format!("grid level: {e}")))
+                bytemuck::try_cast_slice::<u8, u64>(self.section(s)).map_err(|e| DbError::Corrupt {
+                    path: self.path.clone(),
+                    what: format!("grid level: {e}"),
+                })
             })
             .collect::<Result<Vec<_>, _>>()?;
         DatabaseView::new(self.meta.spec.clone(), levels, labels).map_err(|source| DbError::Core {
             path: self.path.clone(),
             source,
         })
+    }
+
+    /// The grids and their stored labels, viewed in place for the matcher.
+    pub fn view(&self) -> Result<DatabaseView<'_>, DbError> {
+        self.view_for(LabelSet::Stored)
     }
 
     /// Checks every grid's bits (no cell both occupied and empty, no padding bit set) on top
@@ -244,6 +324,7 @@ fn section_name(k: u32) -> String {
         kind::META => "metadata".into(),
         kind::LABELS => "labels".into(),
         kind::ENTRIES => "entries".into(),
+        kind::PHYSICS => "physics labels".into(),
         k if k >= kind::LEVEL0 => format!("grid level {}", k - kind::LEVEL0),
         k => format!("kind {k}"),
     }

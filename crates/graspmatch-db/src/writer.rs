@@ -27,6 +27,18 @@ pub fn write(
     entries: &[EntryMeta],
     meta: &DbMetadata,
 ) -> Result<(), DbError> {
+    write_with_physics(path, grids, entries, meta, None)
+}
+
+/// As [`write`], with an optional physics section: each entry's share of physics trials
+/// that held, in `[0, 1]` (see `graspmatch-physics`).
+pub fn write_with_physics(
+    path: &Path,
+    grids: &GridDatabase,
+    entries: &[EntryMeta],
+    meta: &DbMetadata,
+    physics: Option<&[f32]>,
+) -> Result<(), DbError> {
     let core = |source| DbError::Core {
         path: path.to_path_buf(),
         source,
@@ -43,6 +55,20 @@ pub fn write(
             "the metadata's grid spec is not the grids'".into(),
         )));
     }
+    if let Some(p) = physics {
+        if p.len() != grids.len() {
+            return Err(core(graspmatch_core::CoreError::ShapeMismatch(format!(
+                "{} grids but {} physics labels",
+                grids.len(),
+                p.len()
+            ))));
+        }
+        if let Some(bad) = p.iter().find(|v| !(0.0..=1.0).contains(*v)) {
+            return Err(core(graspmatch_core::CoreError::ShapeMismatch(format!(
+                "physics label {bad} is not a share in [0, 1]"
+            ))));
+        }
+    }
     let mut meta = meta.clone();
     meta.entries = grids.len() as u64;
     let meta_json = serde_json::to_vec_pretty(&meta).map_err(|e| DbError::Corrupt {
@@ -55,12 +81,17 @@ pub fn write(
         .flat_map(|l| l.to_le_bytes())
         .collect();
     let records: Vec<u8> = entries.iter().flat_map(|e| e.encode()).collect();
+    let physics: Option<Vec<u8>> =
+        physics.map(|p| p.iter().flat_map(|l| l.to_le_bytes()).collect());
 
     let mut payloads: Vec<(u32, &[u8])> = vec![
         (kind::META, &meta_json),
         (kind::LABELS, &labels),
         (kind::ENTRIES, &records),
     ];
+    if let Some(p) = &physics {
+        payloads.push((kind::PHYSICS, p));
+    }
     for level in 0..grids.spec().level_count() {
         payloads.push((
             kind::LEVEL0 + level as u32,

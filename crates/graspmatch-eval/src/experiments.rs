@@ -130,7 +130,8 @@ pub fn ideal(
     stride: usize,
 ) -> Result<Vec<Record>, ExperimentError> {
     let ranges = object_ranges(db)?;
-    let view = db.view()?;
+    // The matcher's view: its labels (stored, metric or physics) are the ground truth.
+    let view = matcher.database().clone();
     let spec = view.spec().clone();
     let baseline = crate::baseline::Baseline::new(&spec, &db.metadata().gripper);
     (0..db.len())
@@ -228,7 +229,7 @@ pub fn single_view(
     params: &SingleViewParams,
 ) -> Result<Vec<Record>, ExperimentError> {
     let ranges = object_ranges(db)?;
-    let view = db.view()?;
+    let view = matcher.database().clone();
     let spec = view.spec().clone();
     let meta = db.metadata();
     let build = &meta.build["dataset"];

@@ -5,6 +5,7 @@
 
 pub mod baseline;
 pub mod experiments;
+pub mod labels;
 pub mod metrics;
 pub mod plots;
 pub mod report;

@@ -290,3 +290,133 @@ fn write_atomic_with(
     }
     Ok(())
 }
+
+fn labels_draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    pairs: &[crate::labels::LabelPair],
+    agreement: &crate::labels::Agreement,
+) -> Result<(), String> {
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let (top, rest) = root.split_vertically(40);
+    top.titled(title, ("sans-serif", 22)).map_err(e)?;
+    let panels = rest.split_evenly((1, 2));
+    let mut c = ChartBuilder::on(&panels[0])
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .caption("physics against the quality metric", ("sans-serif", 16))
+        .build_cartesian_2d(0.0..101.0, -0.06..1.06)
+        .map_err(e)?;
+    c.configure_mesh()
+        .x_desc("quality metric (energy; <= 10 good)")
+        .y_desc("share of physics trials held")
+        .label_style(("sans-serif", 12))
+        .axis_desc_style(("sans-serif", 13))
+        .draw()
+        .map_err(e)?;
+    // Shares take few values (k of n trials): a small deterministic jitter shows the density.
+    let jitter = |i: usize| ((i.wrapping_mul(2_654_435_761) % 1000) as f64 / 1000.0 - 0.5) * 0.08;
+    for (good, color, name) in [(false, BAD, "metric: bad"), (true, GOOD, "metric: good")] {
+        c.draw_series(
+            pairs
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| p.quality >= 0.0 && p.metric_good() == good)
+                .map(|(i, p)| {
+                    Circle::new(
+                        (p.quality as f64, p.success as f64 + jitter(i)),
+                        2,
+                        color.mix(0.5).filled(),
+                    )
+                }),
+        )
+        .map_err(e)?
+        .label(name)
+        .legend(move |(x, y)| Circle::new((x, y), 4, color.filled()));
+    }
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .draw()
+        .map_err(e)?;
+
+    let mut c = ChartBuilder::on(&panels[1])
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .caption("grasps held per quality bin", ("sans-serif", 16))
+        .build_cartesian_2d(0.0..100.0, 0.0..100.0)
+        .map_err(e)?;
+    c.configure_mesh()
+        .x_desc("quality metric (energy)")
+        .y_desc("% of grasps held (> half the trials)")
+        .label_style(("sans-serif", 12))
+        .axis_desc_style(("sans-serif", 13))
+        .draw()
+        .map_err(e)?;
+    c.draw_series(agreement.bins.iter().filter(|b| b.count > 0).map(|b| {
+        let color = if b.hi <= 10.0 { GOOD } else { BAD };
+        Rectangle::new(
+            [
+                (b.lo as f64 + 0.5, 0.0),
+                (b.hi as f64 - 0.5, 100.0 * b.held_share),
+            ],
+            color.mix(0.7).filled(),
+        )
+    }))
+    .map_err(e)?;
+    c.draw_series(agreement.bins.iter().filter(|b| b.count > 0).map(|b| {
+        Text::new(
+            format!("n={}", b.count),
+            (
+                0.5 * (b.lo + b.hi) as f64 - 3.0,
+                (100.0 * b.held_share + 4.0).min(96.0),
+            ),
+            ("sans-serif", 11),
+        )
+    }))
+    .map_err(e)?;
+    root.present().map_err(e)
+}
+
+/// The label-agreement figure of `pairs` (physics share held against the quality metric,
+/// and the share held per quality bin) to `stem.png` and `stem.svg`.
+pub fn write_label_figure(
+    stem: &Path,
+    title: &str,
+    pairs: &[crate::labels::LabelPair],
+    agreement: &crate::labels::Agreement,
+) -> Result<(), PlotError> {
+    let fonts = register_font();
+    let (w, h) = (1200u32, 500u32);
+    let png = stem.with_extension("png");
+    let err = |p: &Path, what: String| PlotError {
+        path: p.to_path_buf(),
+        what,
+    };
+    if !fonts {
+        return Err(err(&png, "the bundled font could not be loaded".into()));
+    }
+    let mut buf = vec![0u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        labels_draw(&root, title, pairs, agreement).map_err(|m| err(&png, m))?;
+    }
+    let img = image::RgbImage::from_raw(w, h, buf).ok_or_else(|| err(&png, "bad buffer".into()))?;
+    write_atomic_with(&png, |tmp| {
+        img.save_with_format(tmp, image::ImageFormat::Png)
+            .map_err(|e| e.to_string())
+    })?;
+    let svg = stem.with_extension("svg");
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, (w, h)).into_drawing_area();
+        labels_draw(&root, title, pairs, agreement).map_err(|m| err(&svg, m))?;
+    }
+    write_atomic_with(&svg, |tmp| {
+        std::fs::write(tmp, text.as_bytes()).map_err(|e| e.to_string())
+    })
+}

@@ -115,6 +115,9 @@ pub struct ObjectDataset {
     pub samples: Vec<GraspSample>,
     /// Probabilities of the stable poses used.
     pub pose_probabilities: Vec<f32>,
+    /// The stable poses used (`table_from_object`; the identity when free-floating), in the
+    /// order [`GraspSample::stable_pose`] indexes.
+    pub stable_poses: Vec<Pose>,
     /// Candidates evaluated.
     pub candidates: usize,
     /// Where the time went.
@@ -269,6 +272,7 @@ pub fn build_object(
     Ok(ObjectDataset {
         samples,
         pose_probabilities: poses.iter().map(|p| p.1).collect(),
+        stable_poses: poses.iter().map(|p| p.0).collect(),
         candidates,
         timings,
     })

@@ -12,7 +12,8 @@ use graspmatch_geometry::dataset::{DatasetParams, ObjectDataset, Timings, build_
 use graspmatch_geometry::{GeometryError, Mesh};
 use rayon::prelude::*;
 
-use crate::cli::BuildDbArgs;
+use crate::cli::{BuildDbArgs, LabelsArg};
+use crate::physics_labels::{PhysicsTimings, label_datasets, load_params};
 use crate::progress;
 
 /// Mesh file extensions a folder is searched for.
@@ -98,6 +99,9 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
     let spec = config.spec()?;
     let gripper = crate::gripper_arg::load(&args.gripper)?;
     let params = dataset_params(&args)?;
+    let physics = (args.labels != LabelsArg::Metric)
+        .then(|| load_params(&args.physics))
+        .transpose()?;
     if !(args.scale.is_finite() && args.scale > 0.0) {
         bail!("--scale must be a positive number, got {}", args.scale);
     }
@@ -150,8 +154,26 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
         bail!("interrupted: {} was not written", args.out.display());
     }
 
+    // Physics trials over every kept grasp of every built object.
+    let mut physics_labels = None;
+    let mut physics_timings = PhysicsTimings::default();
+    if let Some(pp) = &physics {
+        let built: Vec<(&Mesh, &ObjectDataset)> = outcomes
+            .iter()
+            .zip(&meshes)
+            .filter_map(|(o, m)| match o {
+                Outcome::Built(d) => Some((m, d)),
+                Outcome::Skipped(_) => None,
+            })
+            .collect();
+        let (labels, t) = label_datasets(&built, &gripper, pp, args.seed, &interrupted)?;
+        physics_labels = Some(labels.into_iter());
+        physics_timings = t;
+    }
+
     let mut grids = GridDatabase::new(spec.clone());
     let mut entries = Vec::new();
+    let mut physics_values: Vec<f32> = Vec::new();
     let mut kept_sources = Vec::new();
     let mut timings = Timings::default();
     let mut rows = Vec::new();
@@ -164,8 +186,19 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
                 let object = kept_sources.len() as u32;
                 timings += d.timings;
                 let (mut good, mut bad, mut col) = (0, 0, 0);
-                for s in &d.samples {
-                    let label = if s.quality.is_good() { 1.0 } else { 0.0 };
+                let object_physics = physics_labels.as_mut().and_then(|it| it.next());
+                let mut held = 0.0f32;
+                for (i, s) in d.samples.iter().enumerate() {
+                    let metric = if s.quality.is_good() { 1.0 } else { 0.0 };
+                    let success = object_physics.as_ref().map(|p| p[i].success());
+                    if let Some(v) = success {
+                        physics_values.push(v);
+                        held += v;
+                    }
+                    let label = match (args.labels, success) {
+                        (LabelsArg::Physics, Some(v)) => v,
+                        _ => metric,
+                    };
                     match (s.quality.energy < 0.0, s.quality.is_good()) {
                         (true, _) => col += 1,
                         (false, true) => good += 1,
@@ -181,7 +214,7 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
                         quality: s.quality.energy,
                     });
                 }
-                rows.push((src.name.clone(), good, bad, col, d.candidates));
+                rows.push((src.name.clone(), good, bad, col, d.candidates, held));
                 kept_sources.push(src);
             }
         }
@@ -190,7 +223,12 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
         bail!("no object gave a grasp: nothing to write");
     }
     let mut meta = DbMetadata::new(spec, gripper);
-    meta.label_kind = "metric".into();
+    meta.label_kind = match args.labels {
+        LabelsArg::Metric => "metric",
+        LabelsArg::Physics => "physics",
+        LabelsArg::Both => "both",
+    }
+    .into();
     meta.sources = kept_sources;
     meta.written_by = format!("graspmatch {}", env!("CARGO_PKG_VERSION"));
     meta.build = serde_json::json!({
@@ -198,18 +236,35 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
         "scale": args.scale,
         "dataset": params,
         "matching": config,
+        "physics": physics,
     });
     let t = Instant::now();
-    graspmatch_db::write(&args.out, &grids, &entries, &meta)?;
+    graspmatch_db::write_with_physics(
+        &args.out,
+        &grids,
+        &entries,
+        &meta,
+        physics.is_some().then_some(&physics_values[..]),
+    )?;
     let writing = t.elapsed();
     let total = started.elapsed();
 
-    println!(
-        "{:<34} {:>6} {:>6} {:>9} {:>10}",
-        "object", "good", "bad", "colliding", "candidates"
-    );
-    for (name, g, b, c, n) in &rows {
-        println!("{name:<34} {g:>6} {b:>6} {c:>9} {n:>10}");
+    if physics.is_some() {
+        println!(
+            "{:<34} {:>6} {:>6} {:>9} {:>10} {:>7}",
+            "object", "good", "bad", "colliding", "candidates", "held"
+        );
+        for (name, g, b, c, n, h) in &rows {
+            println!("{name:<34} {g:>6} {b:>6} {c:>9} {n:>10} {h:>7.1}");
+        }
+    } else {
+        println!(
+            "{:<34} {:>6} {:>6} {:>9} {:>10}",
+            "object", "good", "bad", "colliding", "candidates"
+        );
+        for (name, g, b, c, n, _) in &rows {
+            println!("{name:<34} {g:>6} {b:>6} {c:>9} {n:>10}");
+        }
     }
     let threads = rayon::current_num_threads() as f64;
     println!(
@@ -229,5 +284,16 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
         timings.voxelisation.as_secs_f64(),
         writing.as_secs_f64()
     );
+    if physics.is_some() {
+        let t = &physics_timings;
+        println!(
+            "physics: {} trials in {:.1} s ({:.1} ms a trial on one thread, {:.0} trials/s); decompositions {:.1} s",
+            t.trial_count,
+            t.wall.as_secs_f64(),
+            1e3 * t.trials.as_secs_f64() / t.trial_count.max(1) as f64,
+            t.trial_count as f64 / t.wall.as_secs_f64().max(1e-9),
+            t.decomposition.as_secs_f64()
+        );
+    }
     Ok(())
 }

@@ -90,9 +90,62 @@ pub struct BuildDbArgs {
     /// A TOML file of dataset parameters (sampling, quality metric, quotas).
     #[arg(long, value_name = "TOML")]
     pub dataset: Option<PathBuf>,
+    /// Which labels the database matches with: the quality metric's verdict, the share of
+    /// physics trials that held, or both stored (matching with the metric unless a query
+    /// asks for `--labels physics`).
+    #[arg(long, value_enum, default_value = "metric")]
+    pub labels: LabelsArg,
+    /// Physics trial parameters.
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
     /// Grid spec (and matching parameters recorded with it).
     #[command(flatten)]
     pub source: ParamsSource,
+}
+
+/// `build-db --labels`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum, PartialEq, Eq)]
+pub enum LabelsArg {
+    /// The quality metric: 1 for energy in [0, 10], else 0.
+    Metric,
+    /// The share of physics trials that held.
+    Physics,
+    /// Both: the metric's labels for matching, the physics ones stored beside them.
+    Both,
+}
+
+/// Physics trial parameters on the command line.
+#[derive(Debug, Clone, Args)]
+pub struct PhysicsArgs {
+    /// A TOML file of physics parameters (`[object]` and `[trial]` tables; docs/physics.md).
+    #[arg(long = "physics", value_name = "TOML")]
+    pub file: Option<PathBuf>,
+    /// Trials per grasp (the nominal pose, then perturbed ones); overrides the file.
+    #[arg(long)]
+    pub trials: Option<u32>,
+}
+
+/// Which of a database's label sets a query matches with.
+#[derive(Debug, Clone, Copy, clap::ValueEnum, PartialEq, Eq, Default)]
+pub enum MatchLabelsArg {
+    /// The labels the database was built to match with.
+    #[default]
+    Stored,
+    /// The quality metric's verdict.
+    Metric,
+    /// The share of physics trials that held (databases built with physics labels).
+    Physics,
+}
+
+impl MatchLabelsArg {
+    /// The database's label set this names.
+    pub fn set(self) -> graspmatch_db::LabelSet {
+        match self {
+            MatchLabelsArg::Stored => graspmatch_db::LabelSet::Stored,
+            MatchLabelsArg::Metric => graspmatch_db::LabelSet::Metric,
+            MatchLabelsArg::Physics => graspmatch_db::LabelSet::Physics,
+        }
+    }
 }
 
 /// `graspmatch db ...`.
@@ -192,6 +245,10 @@ pub struct EvaluateArgs {
     /// Sensor input.
     #[command(flatten)]
     pub sensor: crate::sensor_args::SensorArgs,
+    /// Which of the database's labels to match with: those it was built with, the quality
+    /// metric's, or the physics trials' (databases built with `--labels both` hold both).
+    #[arg(long, value_enum, default_value = "stored")]
+    pub match_labels: MatchLabelsArg,
     /// Matching parameters (default: those the database was built with).
     #[command(flatten)]
     pub source: ParamsSource,
@@ -347,6 +404,21 @@ pub enum ExperimentCommand {
     DbSize(DbSizeArgs),
     /// What the pruning schedule costs against the exhaustive k nearest neighbours.
     Pruning(PruningArgs),
+    /// The quality metric against physics trials: confusion table, share held per quality
+    /// bin, the paper's "energy 10 to 20 often succeeds" checked (needs a database built
+    /// with `--labels physics` or `both`).
+    Labels(LabelsExperimentArgs),
+}
+
+/// Arguments of `experiment labels`.
+#[derive(Debug, Args)]
+pub struct LabelsExperimentArgs {
+    /// The database, built with physics labels.
+    #[arg(long)]
+    pub db: PathBuf,
+    /// Where to write labels.md, labels.json and the plot.
+    #[arg(long, default_value = "experiments")]
+    pub out_dir: PathBuf,
 }
 
 /// `--protocol`.
@@ -378,6 +450,10 @@ pub struct IdealArgs {
     /// Where to write the report (.md, .json) and the plots.
     #[arg(long, default_value = "experiments")]
     pub out_dir: PathBuf,
+    /// Which of the database's labels to match with: those it was built with, the quality
+    /// metric's, or the physics trials' (databases built with `--labels both` hold both).
+    #[arg(long, value_enum, default_value = "stored")]
+    pub match_labels: MatchLabelsArg,
     /// Matching parameters (default: the database's).
     #[command(flatten)]
     pub source: ParamsSource,
@@ -414,6 +490,10 @@ pub struct SingleViewArgs {
     /// Where to write the report (.md, .json) and the plots.
     #[arg(long, default_value = "experiments")]
     pub out_dir: PathBuf,
+    /// Which of the database's labels to match with: those it was built with, the quality
+    /// metric's, or the physics trials' (databases built with `--labels both` hold both).
+    #[arg(long, value_enum, default_value = "stored")]
+    pub match_labels: MatchLabelsArg,
     /// Matching parameters (default: the database's).
     #[command(flatten)]
     pub source: ParamsSource,
@@ -504,6 +584,10 @@ pub struct PlanArgs {
     /// Sensor input.
     #[command(flatten)]
     pub sensor: crate::sensor_args::SensorArgs,
+    /// Which of the database's labels to match with: those it was built with, the quality
+    /// metric's, or the physics trials' (databases built with `--labels both` hold both).
+    #[arg(long, value_enum, default_value = "stored")]
+    pub match_labels: MatchLabelsArg,
     /// Matching parameters (default: the database's).
     #[command(flatten)]
     pub source: ParamsSource,

@@ -47,13 +47,28 @@ fn info(db: &Database) -> anyhow::Result<()> {
         "gripper       {} (opening {} m, finger length {} m)",
         m.gripper.name, m.gripper.max_opening_m, m.gripper.finger_length_m
     );
-    println!("labels        {}", m.label_kind);
+    let physics = db.physics_labels()?;
+    println!(
+        "labels        {}{}",
+        m.label_kind,
+        match (m.label_kind.as_str(), physics.is_some()) {
+            ("physics", _) => " (share of physics trials held)",
+            (_, true) => " (the metric's for matching; physics trials stored beside)",
+            _ => " (quality metric: energy in [0, 10] is good)",
+        }
+    );
+    let mut held = vec![0usize; m.sources.len()];
     let mut rows = vec![(0usize, 0usize, 0usize); m.sources.len()];
     for e in 0..db.len() {
         let Some(rec) = db.entry(e) else { continue };
         let Some(row) = rows.get_mut(rec.object as usize) else {
             continue;
         };
+        if let Some(p) = physics
+            && p[e] > 0.5
+        {
+            held[rec.object as usize] += 1;
+        }
         if rec.quality < 0.0 {
             row.2 += 1;
         } else if view.label(e) > 0.5 {
@@ -62,22 +77,46 @@ fn info(db: &Database) -> anyhow::Result<()> {
             row.1 += 1;
         }
     }
+    let held_col = |n: usize| {
+        if physics.is_some() {
+            format!(" {n:>6}")
+        } else {
+            String::new()
+        }
+    };
     println!(
-        "{:<34} {:>6} {:>6} {:>9}  digest",
-        "object", "good", "bad", "colliding"
+        "{:<34} {:>6} {:>6} {:>9}{}  digest",
+        "object",
+        "good",
+        "bad",
+        "colliding",
+        if physics.is_some() { "   held" } else { "" }
     );
-    let mut total = (0, 0, 0);
-    for (s, r) in m.sources.iter().zip(&rows) {
+    let mut total = (0, 0, 0, 0);
+    for ((s, r), h) in m.sources.iter().zip(&rows).zip(&held) {
         println!(
-            "{:<34} {:>6} {:>6} {:>9}  {}:{}",
-            s.name, r.0, r.1, r.2, s.hash, s.digest
+            "{:<34} {:>6} {:>6} {:>9}{}  {}:{}",
+            s.name,
+            r.0,
+            r.1,
+            r.2,
+            held_col(*h),
+            s.hash,
+            s.digest
         );
-        total = (total.0 + r.0, total.1 + r.1, total.2 + r.2);
+        total = (total.0 + r.0, total.1 + r.1, total.2 + r.2, total.3 + h);
     }
     println!(
-        "{:<34} {:>6} {:>6} {:>9}",
-        "total", total.0, total.1, total.2
+        "{:<34} {:>6} {:>6} {:>9}{}",
+        "total",
+        total.0,
+        total.1,
+        total.2,
+        held_col(total.3)
     );
+    if physics.is_some() {
+        println!("(good/bad: the stored labels; held: more than half the physics trials held)");
+    }
     Ok(())
 }
 

@@ -50,11 +50,12 @@ pub fn scores_file(grasps: &[Grasp], evals: &[Evaluation]) -> ScoresFile {
     }
 }
 
-/// Opens `db` and makes a matcher with the parameters `source` names (or the database's),
-/// refusing a gripper other than `gripper` when one is asked for.
+/// Opens `db` and makes a matcher with the parameters `source` names (or the database's)
+/// and the label set `labels`, refusing a gripper other than `gripper` when one is asked for.
 pub fn open_matcher<'a>(
     db: &'a Database,
     source: &crate::cli::ParamsSource,
+    labels: graspmatch_db::LabelSet,
     gripper: Option<&str>,
 ) -> anyhow::Result<Matcher<'a>> {
     let config = crate::params::load_for_db(source, db)?;
@@ -81,13 +82,18 @@ pub fn open_matcher<'a>(
             spec.levels()
         );
     }
-    Ok(Matcher::new(db.view()?, config, &meta.gripper)?)
+    Ok(Matcher::new(db.view_for(labels)?, config, &meta.gripper)?)
 }
 
 /// Runs `evaluate`.
 pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
     let db = Database::open(&args.db)?;
-    let matcher = open_matcher(&db, &args.source, args.gripper.as_deref())?;
+    let matcher = open_matcher(
+        &db,
+        &args.source,
+        args.match_labels.set(),
+        args.gripper.as_deref(),
+    )?;
     let grasps = read_grasps(&args.grasps)?;
     let obs = args.sensor.load()?;
     let mode = match args.mode {

@@ -13,8 +13,8 @@ use graspmatch_eval::report::{Report, make_report, markdown, write_atomic, write
 use graspmatch_geometry::Mesh;
 
 use crate::cli::{
-    DbSizeArgs, DemoArgs, ExperimentCommand, IdealArgs, ModeArg, ProtocolArg, PruningArgs,
-    SingleViewArgs,
+    DbSizeArgs, DemoArgs, ExperimentCommand, IdealArgs, MatchLabelsArg, ModeArg, ProtocolArg,
+    PruningArgs, SingleViewArgs,
 };
 
 fn mode(m: ModeArg) -> MatchMode {
@@ -48,7 +48,93 @@ pub fn run(cmd: ExperimentCommand) -> anyhow::Result<()> {
         }
         ExperimentCommand::DbSize(a) => db_size(&a),
         ExperimentCommand::Pruning(a) => pruning(&a),
+        ExperimentCommand::Labels(a) => {
+            let md = labels(&a.db, &a.out_dir)?;
+            print!("{md}");
+            println!("wrote {}", a.out_dir.join("labels.md").display());
+            Ok(())
+        }
     }
+}
+
+/// `experiment labels`: writes `labels.{md,json,png,svg}` into `dir`; returns the Markdown.
+pub fn labels(db_path: &Path, dir: &Path) -> anyhow::Result<String> {
+    use graspmatch_eval::labels::{LabelPair, agreement, markdown};
+    out_dir(dir)?;
+    let db = Database::open(db_path)?;
+    let Some(physics) = db.physics_labels()? else {
+        bail!(
+            "{}: no physics labels (label kind {:?}); build it with `build-db --labels both`",
+            db_path.display(),
+            db.metadata().label_kind
+        );
+    };
+    let pairs: Vec<LabelPair> = (0..db.len())
+        .map(|i| {
+            let e = db.entry(i).unwrap_or_default();
+            LabelPair {
+                object: e.object,
+                quality: e.quality,
+                success: physics[i],
+            }
+        })
+        .collect();
+    let all = agreement(&pairs);
+    let mut md = String::from(
+        "# The quality metric against physics trials
+
+",
+    );
+    md.push_str(&markdown(
+        &format!(
+            "All objects ({})",
+            db_path.file_name().map_or_else(
+                || db_path.display().to_string(),
+                |n| n.to_string_lossy().into_owned()
+            )
+        ),
+        &all,
+    ));
+    md.push_str(
+        "\n| object | grasps | metric good | held | agreement |\n|---|---:|---:|---:|---:|\n",
+    );
+    let mut per_object = Vec::new();
+    for (o, src) in db.metadata().sources.iter().enumerate() {
+        let mine: Vec<LabelPair> = pairs
+            .iter()
+            .copied()
+            .filter(|p| p.object == o as u32)
+            .collect();
+        let a = agreement(&mine);
+        let free = mine.iter().filter(|p| p.quality >= 0.0);
+        let good = free.clone().filter(|p| p.metric_good()).count();
+        let held = free.filter(|p| p.held()).count();
+        md.push_str(&format!(
+            "| {} | {} | {} | {} | {:.1}% |\n",
+            src.name,
+            mine.len(),
+            good,
+            held,
+            100.0 * a.confusion.agreement()
+        ));
+        per_object.push(serde_json::json!({"object": src.name, "agreement": a}));
+    }
+    md.push_str("\n![labels](labels.png)\n");
+    graspmatch_eval::plots::write_label_figure(
+        &dir.join("labels"),
+        "Quality metric against physics trials",
+        &pairs,
+        &all,
+    )?;
+    let json = serde_json::json!({
+        "database": db_path.display().to_string(),
+        "physics": db.metadata().build.get("physics"),
+        "all": all,
+        "per_object": per_object,
+    });
+    write_atomic(&dir.join("labels.json"), &serde_json::to_vec_pretty(&json)?)?;
+    write_atomic(&dir.join("labels.md"), md.as_bytes())?;
+    Ok(md)
 }
 
 /// A name for the parameters `source` names, for file names and titles: the preset, or the
@@ -60,6 +146,21 @@ fn setting_label(source: &crate::cli::ParamsSource) -> String {
             .file_stem()
             .map_or_else(String::new, |s| s.to_string_lossy().into_owned()),
         _ => String::new(),
+    }
+}
+
+/// The parameter label, with the label set when it is not the stored one.
+fn run_label(source: &crate::cli::ParamsSource, labels: MatchLabelsArg) -> String {
+    let p = setting_label(source);
+    let l = match labels {
+        MatchLabelsArg::Stored => return p,
+        MatchLabelsArg::Metric => "metric-labels",
+        MatchLabelsArg::Physics => "physics-labels",
+    };
+    if p.is_empty() {
+        l.into()
+    } else {
+        format!("{p}-{l}")
     }
 }
 
@@ -75,8 +176,8 @@ fn suffixed(stem: &str, name: &str, label: &str) -> (String, String) {
 fn ideal(a: &IdealArgs) -> anyhow::Result<Vec<Report>> {
     out_dir(&a.out_dir)?;
     let db = Database::open(&a.db)?;
-    let matcher = crate::evaluate::open_matcher(&db, &a.source, None)?;
-    let label = setting_label(&a.source);
+    let matcher = crate::evaluate::open_matcher(&db, &a.source, a.match_labels.set(), None)?;
+    let label = run_label(&a.source, a.match_labels);
     let mut reports = Vec::new();
     for (p, name, stem) in [
         (
@@ -150,7 +251,7 @@ fn single_view(
     dir: &Path,
 ) -> anyhow::Result<Report> {
     out_dir(dir)?;
-    let matcher = crate::evaluate::open_matcher(db, source, None)?;
+    let matcher = crate::evaluate::open_matcher(db, source, a.match_labels.set(), None)?;
     let params = SingleViewParams {
         views: a.views,
         per_class: a.per_class,
@@ -170,7 +271,7 @@ fn single_view(
     let (stem, name) = suffixed(
         "single-view",
         "single-view scans, leave one object out",
-        &setting_label(source),
+        &run_label(source, a.match_labels),
     );
     Ok(make_report(dir, &stem, &name, records, true)?)
 }
@@ -333,6 +434,11 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
         colliding: None,
         max_candidates: None,
         dataset: None,
+        labels: crate::cli::LabelsArg::Both,
+        physics: crate::cli::PhysicsArgs {
+            file: None,
+            trials: None,
+        },
         source: crate::cli::ParamsSource {
             preset: None,
             params: None,
@@ -353,6 +459,7 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
             mode: ModeArg::Pruned,
             stride: 1,
             out_dir: dir.clone(),
+            match_labels: MatchLabelsArg::Stored,
             source: source.clone(),
         })?);
         eprintln!(
@@ -368,6 +475,7 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
             seed: a.seed,
             protocol: ProtocolArg::Object,
             out_dir: dir.clone(),
+            match_labels: MatchLabelsArg::Stored,
             source,
         };
         reports.push(single_view(&db, &sv.source, &meshes, &sv, dir)?);

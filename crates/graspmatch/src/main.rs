@@ -12,6 +12,7 @@ mod grasps_io;
 mod grid_cmd;
 mod gripper_arg;
 mod params;
+mod physics_labels;
 mod plan_cmd;
 mod progress;
 mod render_cmd;

@@ -1,0 +1,108 @@
+//! A grasp's physics label: the share of trials that held, over the nominal pose and small
+//! random perturbations of it.
+
+use glam::{Quat, Vec3};
+use graspmatch_core::Gripper;
+use parry3d::math::Pose;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::object::PlacedObject;
+use crate::params::TrialParams;
+use crate::trial::{NotRun, Outcome, TrialResult, pre_check, run_trial};
+
+/// The physics label of one grasp.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PhysicsLabel {
+    /// Trials that held.
+    pub held: u32,
+    /// Trials counted (0 when the nominal grasp was not run).
+    pub trials: u32,
+    /// Why the nominal grasp was not simulated, if it was not.
+    pub not_run: Option<NotRun>,
+    /// Every trial, nominal first.
+    pub results: Vec<TrialResult>,
+}
+
+impl PhysicsLabel {
+    /// Share of the trials that held, in [0, 1]; 0 for a grasp that was not run.
+    pub fn success(&self) -> f32 {
+        if self.trials == 0 {
+            0.0
+        } else {
+            self.held as f32 / self.trials as f32
+        }
+    }
+
+    /// Total simulation steps.
+    pub fn steps(&self) -> u64 {
+        self.results.iter().map(|r| r.steps as u64).sum()
+    }
+}
+
+/// A pose near `pose`: each position axis moved by a normal deviate of `sigma_m`, and a
+/// rotation about a uniformly random axis by a normal deviate of `sigma_deg`.
+pub fn perturb(pose: &Pose, sigma_m: f32, sigma_deg: f32, rng: &mut ChaCha8Rng) -> Pose {
+    let mut normal = || -> f32 {
+        // Box–Muller: two uniforms to one standard normal deviate.
+        let u1: f32 = rng.random::<f32>().max(1e-7);
+        let u2: f32 = rng.random();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f32::consts::PI * u2).cos()
+    };
+    let shift = Vec3::new(normal(), normal(), normal()) * sigma_m;
+    let axis = Vec3::new(normal(), normal(), normal())
+        .try_normalize()
+        .unwrap_or(Vec3::Z);
+    let angle = normal() * sigma_deg.to_radians();
+    // The rotation turns the gripper about its own centre, in the world.
+    Pose::from_parts(
+        pose.translation + shift,
+        Quat::from_axis_angle(axis, angle) * pose.rotation,
+    )
+}
+
+/// Tries `gripper` at `world_from_gripper` `params.trials` times: once as given, then at
+/// perturbed poses drawn from `seed`. A grasp whose nominal pose cannot be run (through the
+/// plane, or colliding) gets no trial at all; a perturbed pose that collides counts as a
+/// failed trial (the robot would have knocked the object).
+pub fn label_grasp(
+    placed: &PlacedObject,
+    gripper: &Gripper,
+    world_from_gripper: &Pose,
+    params: &TrialParams,
+    seed: u64,
+) -> PhysicsLabel {
+    if let Some(why) = pre_check(placed, gripper, world_from_gripper) {
+        return PhysicsLabel {
+            held: 0,
+            trials: 0,
+            not_run: Some(why),
+            results: Vec::new(),
+        };
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut results = Vec::with_capacity(params.trials as usize);
+    for t in 0..params.trials {
+        let pose = if t == 0 {
+            *world_from_gripper
+        } else {
+            perturb(
+                world_from_gripper,
+                params.perturb_position_m,
+                params.perturb_rotation_deg,
+                &mut rng,
+            )
+        };
+        results.push(run_trial(placed, gripper, &pose, params));
+    }
+    PhysicsLabel {
+        held: results
+            .iter()
+            .filter(|r| r.outcome == Outcome::Held)
+            .count() as u32,
+        trials: results.len() as u32,
+        not_run: None,
+        results,
+    }
+}

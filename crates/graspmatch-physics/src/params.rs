@@ -1,0 +1,202 @@
+//! Parameters of a physics trial (see `docs/physics.md` for why each value).
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::PhysicsError;
+
+/// How the object is turned into a rigid body.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObjectParams {
+    /// Uniform density of the object, kg/m³ (mass = density × volume of the decomposition).
+    pub density_kg_m3: f32,
+    /// Coulomb friction coefficient of the object's surface.
+    pub friction: f32,
+    /// V-HACD voxel resolution along the longest side of the object.
+    pub vhacd_resolution: u32,
+    /// V-HACD concavity threshold (fraction of the object's size).
+    pub vhacd_concavity: f32,
+    /// Most convex parts kept.
+    pub vhacd_max_hulls: u32,
+}
+
+impl Default for ObjectParams {
+    fn default() -> Self {
+        Self {
+            density_kg_m3: 400.0,
+            friction: 0.8,
+            vhacd_resolution: 48,
+            vhacd_concavity: 0.01,
+            vhacd_max_hulls: 24,
+        }
+    }
+}
+
+/// The gripper's behaviour and the trial's phases.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrialParams {
+    /// Simulation time step, seconds.
+    pub timestep_s: f32,
+    /// Solver iterations per step.
+    pub solver_iterations: usize,
+    /// Natural frequency of the contact springs, hertz. Rapier's default (30 Hz) is tuned
+    /// for game scenes; a 40 N squeeze on a 100 g object would sink the pads centimetres in.
+    pub contact_frequency_hz: f32,
+    /// Closing speed of each finger, m/s.
+    pub close_speed_m_s: f32,
+    /// Most force each finger's motor applies along the closing axis, newtons.
+    pub finger_force_n: f32,
+    /// Mass of each finger, kg.
+    pub finger_mass_kg: f32,
+    /// Coulomb friction coefficient of the finger pads.
+    pub pad_friction: f32,
+    /// Time after the fingers stop moving before the lift starts, seconds.
+    pub squeeze_s: f32,
+    /// Height of the lift, metres.
+    pub lift_m: f32,
+    /// Duration of the lift, seconds.
+    pub lift_s: f32,
+    /// Amplitude of the shake's translation, metres.
+    pub shake_amplitude_m: f32,
+    /// Amplitude of the shake's twist about the approach axis, degrees.
+    pub shake_twist_deg: f32,
+    /// Frequency of the shake, hertz.
+    pub shake_frequency_hz: f32,
+    /// Full shake cycles.
+    pub shake_cycles: u32,
+    /// Still hold after the shake, seconds.
+    pub hold_s: f32,
+    /// Least share of the lift the object's centre of mass must have risen to count as held
+    /// (an object may swing about the closing axis and hang below the pads).
+    pub min_lift_share: f32,
+    /// Trials per grasp: the nominal pose, then perturbed ones.
+    pub trials: u32,
+    /// Standard deviation of the position perturbation along each axis, metres.
+    pub perturb_position_m: f32,
+    /// Standard deviation of the rotation perturbation, degrees.
+    pub perturb_rotation_deg: f32,
+}
+
+impl Default for TrialParams {
+    fn default() -> Self {
+        Self {
+            timestep_s: 1.0 / 200.0,
+            solver_iterations: 4,
+            contact_frequency_hz: 500.0,
+            close_speed_m_s: 0.15,
+            finger_force_n: 40.0,
+            finger_mass_kg: 0.2,
+            pad_friction: 0.8,
+            squeeze_s: 0.1,
+            lift_m: 0.15,
+            lift_s: 0.5,
+            shake_amplitude_m: 0.02,
+            shake_twist_deg: 10.0,
+            shake_frequency_hz: 2.0,
+            shake_cycles: 2,
+            hold_s: 0.3,
+            min_lift_share: 0.25,
+            trials: 3,
+            perturb_position_m: 0.003,
+            perturb_rotation_deg: 3.0,
+        }
+    }
+}
+
+/// Both parameter sets, as stored in a database's build record.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PhysicsParams {
+    /// The object body.
+    pub object: ObjectParams,
+    /// The trial.
+    pub trial: TrialParams,
+}
+
+impl PhysicsParams {
+    /// Checks every value is finite and in range.
+    pub fn validate(&self) -> Result<(), PhysicsError> {
+        let t = &self.trial;
+        let o = &self.object;
+        let positive = [
+            ("object.density_kg_m3", o.density_kg_m3),
+            ("trial.timestep_s", t.timestep_s),
+            ("trial.contact_frequency_hz", t.contact_frequency_hz),
+            ("trial.close_speed_m_s", t.close_speed_m_s),
+            ("trial.finger_force_n", t.finger_force_n),
+            ("trial.finger_mass_kg", t.finger_mass_kg),
+            ("trial.lift_m", t.lift_m),
+            ("trial.lift_s", t.lift_s),
+            ("trial.shake_frequency_hz", t.shake_frequency_hz),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(PhysicsError::BadParams(format!(
+                    "{name} must be positive, got {v}"
+                )));
+            }
+        }
+        let non_negative = [
+            ("object.friction", o.friction),
+            ("object.vhacd_concavity", o.vhacd_concavity),
+            ("trial.pad_friction", t.pad_friction),
+            ("trial.squeeze_s", t.squeeze_s),
+            ("trial.shake_amplitude_m", t.shake_amplitude_m),
+            ("trial.shake_twist_deg", t.shake_twist_deg),
+            ("trial.hold_s", t.hold_s),
+            ("trial.perturb_position_m", t.perturb_position_m),
+            ("trial.perturb_rotation_deg", t.perturb_rotation_deg),
+        ];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(PhysicsError::BadParams(format!(
+                    "{name} must be zero or more, got {v}"
+                )));
+            }
+        }
+        if t.timestep_s > 0.02 {
+            return Err(PhysicsError::BadParams(format!(
+                "trial.timestep_s must be at most 0.02 s, got {}",
+                t.timestep_s
+            )));
+        }
+        if !(0.0..=1.0).contains(&t.min_lift_share) {
+            return Err(PhysicsError::BadParams(format!(
+                "trial.min_lift_share must lie in [0, 1], got {}",
+                t.min_lift_share
+            )));
+        }
+        if t.trials == 0 || t.trials > 100 {
+            return Err(PhysicsError::BadParams(format!(
+                "trial.trials must lie in 1..=100, got {}",
+                t.trials
+            )));
+        }
+        if t.solver_iterations == 0 || t.solver_iterations > 64 {
+            return Err(PhysicsError::BadParams(format!(
+                "trial.solver_iterations must lie in 1..=64, got {}",
+                t.solver_iterations
+            )));
+        }
+        if !(8..=256).contains(&o.vhacd_resolution) {
+            return Err(PhysicsError::BadParams(format!(
+                "object.vhacd_resolution must lie in 8..=256, got {}",
+                o.vhacd_resolution
+            )));
+        }
+        if o.vhacd_max_hulls == 0 || o.vhacd_max_hulls > 1024 {
+            return Err(PhysicsError::BadParams(format!(
+                "object.vhacd_max_hulls must lie in 1..=1024, got {}",
+                o.vhacd_max_hulls
+            )));
+        }
+        if t.shake_cycles > 100 {
+            return Err(PhysicsError::BadParams(format!(
+                "trial.shake_cycles must be at most 100, got {}",
+                t.shake_cycles
+            )));
+        }
+        Ok(())
+    }
+}

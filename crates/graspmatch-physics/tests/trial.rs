@@ -1,0 +1,145 @@
+//! Physics trials on a box resting on the plane.
+
+use glam::{Quat, Vec3};
+use graspmatch_core::Gripper;
+use graspmatch_geometry::Mesh;
+use graspmatch_physics::{
+    NotRun, ObjectParams, Outcome, PhysicsObject, TrialParams, label_grasp, run_trial,
+};
+use parry3d::math::Pose;
+
+/// A 6 × 6 × 10 cm box (half extents 3, 3, 5 cm) resting on the plane.
+fn box_object() -> PhysicsObject {
+    PhysicsObject::new(
+        &Mesh::cuboid(Vec3::new(0.03, 0.03, 0.05)),
+        &ObjectParams::default(),
+    )
+    .expect("box decomposes")
+}
+
+fn resting() -> Pose {
+    Pose::from_translation(Vec3::new(0.0, 0.0, 0.05))
+}
+
+/// Approach horizontally along world +x, closing along world y, centre at `centre`.
+fn side_grasp(centre: Vec3) -> Pose {
+    Pose::from_parts(centre, Quat::IDENTITY)
+}
+
+/// Approach straight down, closing along world y.
+fn top_grasp(centre: Vec3) -> Pose {
+    Pose::from_parts(centre, Quat::from_rotation_arc(Vec3::X, -Vec3::Z))
+}
+
+#[test]
+fn square_grasp_across_the_faces_holds() {
+    let object = box_object();
+    let placed = object.place(resting()).expect("placed");
+    let p = TrialParams::default();
+    for pose in [
+        side_grasp(Vec3::new(-0.01, 0.0, 0.05)),
+        top_grasp(Vec3::new(0.0, 0.0, 0.085)),
+    ] {
+        let r = run_trial(&placed, &Gripper::pr2(), &pose, &p);
+        assert_eq!(r.outcome, Outcome::Held, "{r:?}");
+        assert!(r.object_rise_m > 0.1, "{r:?}");
+        assert!((r.closed_width_m - 0.06).abs() < 0.004, "{r:?}");
+        let label = label_grasp(&placed, &Gripper::pr2(), &pose, &p, 1);
+        assert_eq!(label.trials, 3);
+        assert!(label.success() >= 2.0 / 3.0, "{label:?}");
+    }
+}
+
+#[test]
+fn grasp_beside_the_box_or_on_air_fails() {
+    let object = box_object();
+    let placed = object.place(resting()).expect("placed");
+    let p = TrialParams::default();
+    // The square top grasp moved 5 cm sideways along the faces: the pads (2 cm tall) now
+    // close beside the box, on air.
+    let aside = top_grasp(Vec3::new(0.05, 0.0, 0.085));
+    let r = run_trial(&placed, &Gripper::pr2(), &aside, &p);
+    assert_eq!(r.outcome, Outcome::Missed, "{r:?}");
+    assert_eq!(
+        label_grasp(&placed, &Gripper::pr2(), &aside, &p, 1).success(),
+        0.0
+    );
+    // Above the box: the fingers close on air.
+    let air = top_grasp(Vec3::new(0.0, 0.0, 0.2));
+    let r = run_trial(&placed, &Gripper::pr2(), &air, &p);
+    assert_eq!(r.outcome, Outcome::Missed, "{r:?}");
+    assert!(r.closed_width_m < 0.002, "{r:?}");
+    let label = label_grasp(&placed, &Gripper::pr2(), &air, &p, 1);
+    assert_eq!(label.success(), 0.0);
+}
+
+#[test]
+fn grasp_through_the_plane_is_never_run() {
+    let object = box_object();
+    let placed = object.place(resting()).expect("placed");
+    let low = side_grasp(Vec3::new(-0.01, 0.0, 0.005));
+    let r = run_trial(&placed, &Gripper::pr2(), &low, &TrialParams::default());
+    assert_eq!(r.outcome, Outcome::NotRun(NotRun::ThroughPlane));
+    assert_eq!(r.steps, 0);
+    let label = label_grasp(&placed, &Gripper::pr2(), &low, &TrialParams::default(), 3);
+    assert_eq!(label.not_run, Some(NotRun::ThroughPlane));
+    assert_eq!(label.trials, 0);
+    assert!(label.results.is_empty());
+}
+
+#[test]
+fn colliding_grasp_is_never_run() {
+    let object = box_object();
+    let placed = object.place(resting()).expect("placed");
+    // Centre inside the box with the fingers through its faces.
+    let inside = top_grasp(Vec3::new(0.0, 0.03, 0.08));
+    let r = run_trial(&placed, &Gripper::pr2(), &inside, &TrialParams::default());
+    assert_eq!(r.outcome, Outcome::NotRun(NotRun::Colliding));
+}
+
+#[test]
+fn trials_are_deterministic() {
+    let object = box_object();
+    let placed = object.place(resting()).expect("placed");
+    let pose = top_grasp(Vec3::new(0.0, 0.0, 0.085));
+    let p = TrialParams::default();
+    let a = label_grasp(&placed, &Gripper::pr2(), &pose, &p, 11);
+    let b = label_grasp(&placed, &Gripper::pr2(), &pose, &p, 11);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn too_heavy_a_box_slips_out_of_the_force_limited_fingers() {
+    // 2 pads × 0.8 friction × 15 N hold 24 N: a 5 kg box (49 N) must slip.
+    let heavy = ObjectParams {
+        density_kg_m3: 5.0 / 0.00036,
+        ..ObjectParams::default()
+    };
+    let object = PhysicsObject::new(&Mesh::cuboid(Vec3::new(0.03, 0.03, 0.05)), &heavy)
+        .expect("box decomposes");
+    assert!((object.mass_kg() - 5.0).abs() < 0.1, "{object:?}");
+    let placed = object.place(resting()).expect("placed");
+    let weak = TrialParams {
+        finger_force_n: 15.0,
+        ..TrialParams::default()
+    };
+    let r = run_trial(
+        &placed,
+        &Gripper::pr2(),
+        &top_grasp(Vec3::new(0.0, 0.0, 0.085)),
+        &weak,
+    );
+    assert_eq!(r.outcome, Outcome::Dropped, "{r:?}");
+    // 120 N a finger holds 192 N, enough for the weight and the shake's accelerations.
+    let strong = TrialParams {
+        finger_force_n: 120.0,
+        ..TrialParams::default()
+    };
+    let r = run_trial(
+        &placed,
+        &Gripper::pr2(),
+        &top_grasp(Vec3::new(0.0, 0.0, 0.085)),
+        &strong,
+    );
+    assert_eq!(r.outcome, Outcome::Held, "{r:?}");
+}
