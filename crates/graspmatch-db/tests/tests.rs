@@ -169,3 +169,113 @@ fn writer_checks_its_inputs() {
     let err = graspmatch_db::write(&missing, &grids, &entries, &meta).expect_err("no such folder");
     assert!(err.to_string().contains("/nonexistent-dir/x.gmdb"));
 }
+
+#[test]
+fn physics_labels_round_trip_and_choose_the_matching_labels() {
+    let (grids, entries, mut meta) = sample(30);
+    meta.label_kind = "both".into();
+    let physics: Vec<f32> = (0..30).map(|i| (i % 4) as f32 / 3.0).collect();
+    let path = dir().join("physics.gmdb");
+    graspmatch_db::write_with_physics(&path, &grids, &entries, &meta, Some(&physics))
+        .expect("write");
+    let db = Database::open(&path).expect("open");
+    assert!(db.has_physics());
+    assert_eq!(db.physics_labels().expect("read"), Some(&physics[..]));
+    assert_eq!(
+        db.labels(graspmatch_db::LabelSet::Physics)
+            .expect("physics"),
+        &physics[..]
+    );
+    // "both" stores the metric's labels for matching.
+    assert_eq!(
+        db.labels(graspmatch_db::LabelSet::Stored).expect("stored"),
+        grids.labels()
+    );
+    assert_eq!(
+        db.labels(graspmatch_db::LabelSet::Metric).expect("metric"),
+        grids.labels()
+    );
+    let v = db
+        .view_for(graspmatch_db::LabelSet::Physics)
+        .expect("physics view");
+    assert_eq!(v.labels(), &physics[..]);
+    assert_eq!(v.level_words(0), grids.level_words(0));
+
+    // A physics-labelled database derives the metric's labels from each entry's quality.
+    let (mut pgrids, entries, mut meta) = sample(30);
+    meta.label_kind = "physics".into();
+    let mut relabelled = GridDatabase::new(pgrids.spec().clone());
+    for (e, &p) in physics.iter().enumerate() {
+        relabelled
+            .push(&pgrids.view().pyramid(e).expect("entry"), p)
+            .expect("push");
+    }
+    pgrids = relabelled;
+    let path = dir().join("physics-only.gmdb");
+    graspmatch_db::write_with_physics(&path, &pgrids, &entries, &meta, Some(&physics))
+        .expect("write");
+    let db = Database::open(&path).expect("open");
+    let metric = db.labels(graspmatch_db::LabelSet::Metric).expect("metric");
+    let want: Vec<f32> = entries
+        .iter()
+        .map(|e| if e.quality <= 10.0 { 1.0 } else { 0.0 })
+        .collect();
+    assert_eq!(metric, &want[..]);
+
+    // Without a physics section, asking for physics labels names the file.
+    let (plain, _, _) = written("no-physics.gmdb", 5);
+    let db = Database::open(&plain).expect("open");
+    assert!(!db.has_physics());
+    let err = db
+        .labels(graspmatch_db::LabelSet::Physics)
+        .expect_err("no physics");
+    assert!(err.to_string().contains("no-physics.gmdb"), "{err}");
+}
+
+#[test]
+fn physics_labels_outside_zero_one_are_refused() {
+    let (grids, entries, meta) = sample(4);
+    let path = dir().join("bad-physics.gmdb");
+    let err = graspmatch_db::write_with_physics(
+        &path,
+        &grids,
+        &entries,
+        &meta,
+        Some(&[0.0, 1.5, 0.0, 0.0]),
+    )
+    .expect_err("1.5 is no share");
+    assert!(err.to_string().contains("1.5"), "{err}");
+    assert!(!path.exists());
+    let err = graspmatch_db::write_with_physics(&path, &grids, &entries, &meta, Some(&[0.0]))
+        .expect_err("one label for four grids");
+    assert!(err.to_string().contains("physics labels"), "{err}");
+}
+
+#[test]
+fn merge_carries_physics_labels_and_refuses_a_mix() {
+    let (grids, entries, mut meta) = sample(6);
+    meta.label_kind = "both".into();
+    let a = dir().join("merge-pa.gmdb");
+    let b = dir().join("merge-pb.gmdb");
+    let pa = [0.0, 1.0, 0.5, 0.25, 1.0, 0.0];
+    let pb = [1.0, 1.0, 0.0, 0.0, 0.75, 0.5];
+    graspmatch_db::write_with_physics(&a, &grids, &entries, &meta, Some(&pa)).expect("a");
+    graspmatch_db::write_with_physics(&b, &grids, &entries, &meta, Some(&pb)).expect("b");
+    let out = dir().join("merge-p.gmdb");
+    let dbs = [
+        Database::open(&a).expect("a"),
+        Database::open(&b).expect("b"),
+    ];
+    graspmatch_db::merge(&dbs, &out).expect("merge");
+    let m = Database::open(&out).expect("merged");
+    let want: Vec<f32> = pa.iter().chain(&pb).copied().collect();
+    assert_eq!(m.physics_labels().expect("read"), Some(&want[..]));
+    // A database without physics labels does not merge with one that has them.
+    let c = dir().join("merge-pc.gmdb");
+    graspmatch_db::write(&c, &grids, &entries, &meta).expect("c");
+    let dbs = [
+        Database::open(&a).expect("a"),
+        Database::open(&c).expect("c"),
+    ];
+    assert!(graspmatch_db::merge(&dbs, &dir().join("merge-mixed.gmdb")).is_err());
+}

@@ -187,6 +187,26 @@ pub enum BenchCommand {
     /// Planning speed: one simulated 640x480 view of three objects to the top 10 grasps,
     /// time per stage.
     Plan(BenchPlanArgs),
+    /// Physics trial speed on one core and on all, against a 5x finer time step (the
+    /// reference), with the labels' agreement between the two.
+    Physics(BenchPhysicsArgs),
+}
+
+/// Arguments of `graspmatch bench physics`.
+#[derive(Debug, Args)]
+pub struct BenchPhysicsArgs {
+    /// Mesh files or folders; without them, the demo's generated household shapes.
+    #[arg(long, num_args = 1..)]
+    pub objects: Vec<PathBuf>,
+    /// Grasps per object (half good, half bad by the metric, where the object has them).
+    #[arg(long, default_value_t = 16)]
+    pub grasps: usize,
+    /// Physics parameters.
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `graspmatch bench plan`.

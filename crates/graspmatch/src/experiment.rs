@@ -216,7 +216,11 @@ fn ideal(a: &IdealArgs) -> anyhow::Result<Vec<Report>> {
 }
 
 /// The meshes of `db`'s sources found among `paths` (by file name, checked by digest).
-fn meshes_for(db: &Database, paths: &[PathBuf], scale: f32) -> anyhow::Result<Vec<Option<Mesh>>> {
+pub fn meshes_for(
+    db: &Database,
+    paths: &[PathBuf],
+    scale: f32,
+) -> anyhow::Result<Vec<Option<Mesh>>> {
     let files = crate::build_db::collect_meshes(paths)?;
     let mut out = Vec::new();
     for s in &db.metadata().sources {
@@ -480,14 +484,26 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
         };
         reports.push(single_view(&db, &sv.source, &meshes, &sv, dir)?);
     }
+    eprintln!("graspmatch demo: experiment labels (quality metric against physics trials)");
+    let label_md = labels(&db_path, dir)?;
     write_reports(
         dir,
         "summary",
         &reports,
-        "The objects are generated shapes (`objects/`); the database is `demo.gmdb`.\n",
+        &format!(
+            "The objects are generated shapes (`objects/`); the database is `demo.gmdb`, built with `--labels both`.\n\n{}",
+            label_md.replace("# The quality metric", "## The quality metric")
+        ),
     )?;
     println!();
     print!("{}", markdown(&reports));
+    let confusion = label_md
+        .lines()
+        .skip_while(|l| !l.starts_with("| metric"))
+        .take_while(|l| l.starts_with('|'))
+        .collect::<Vec<_>>()
+        .join("\n");
+    println!("\nquality metric against physics trials (labels.md):\n{confusion}");
     println!(
         "\ngraspmatch demo: done in {:.0} s; report, plots and summary in {}/ (summary.md, summary.json, *.png, *.svg)",
         started.elapsed().as_secs_f64(),

@@ -3,6 +3,7 @@
 //! line, and the process exits with status 2.
 
 mod bench;
+mod bench_physics;
 mod build_db;
 mod cli;
 mod db_cmd;
@@ -105,5 +106,6 @@ fn run(cli: cli::Cli) -> anyhow::Result<()> {
         cli::Command::Scan(args) => scan_cmd::run(args),
         cli::Command::Bench(cli::BenchCommand::Extract(args)) => bench::run_extract(args),
         cli::Command::Bench(cli::BenchCommand::Plan(args)) => bench::run_plan(args),
+        cli::Command::Bench(cli::BenchCommand::Physics(args)) => bench_physics::run(args),
     }
 }

@@ -290,3 +290,138 @@ fn ctrl_c_leaves_no_database() {
     let leftovers = std::fs::read_dir(&d).expect("dir").count();
     assert_eq!(leftovers, 0);
 }
+
+#[test]
+fn physics_labels_end_to_end() {
+    let objs = objects("physics");
+    let d = dir("physics");
+    let both = d.join("both.gmdb");
+    let o = build(&objs, &both, &["--labels", "both", "--trials", "2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(out.contains("held") && out.contains("physics:"), "{out}");
+    assert!(out.contains("trials/s"), "{out}");
+    // Deterministic: the same seed gives the same file, physics included.
+    let again = d.join("again.gmdb");
+    assert!(
+        build(&objs, &again, &["--labels", "both", "--trials", "2"])
+            .status
+            .success()
+    );
+    assert_eq!(
+        std::fs::read(&both).expect("read"),
+        std::fs::read(&again).expect("read")
+    );
+
+    let info = String::from_utf8_lossy(&graspmatch(&["db", "info", s(&both)]).stdout).into_owned();
+    assert!(info.contains("labels        both"), "{info}");
+    // The box (4 x 6 x 10 cm) is easy to hold: some of its grasps hold in physics, and no
+    // more than its non-colliding grasps.
+    let row = info
+        .lines()
+        .find(|l| l.starts_with("box.stl"))
+        .expect("a row for the box");
+    let n: Vec<usize> = row
+        .split_whitespace()
+        .skip(1)
+        .take(4)
+        .map(|x| x.parse().expect("count"))
+        .collect();
+    assert!(n[3] > 0 && n[3] <= n[0] + n[1], "{row}");
+
+    let out_dir = d.join("exp");
+    let o = graspmatch(&[
+        "experiment",
+        "labels",
+        "--db",
+        s(&both),
+        "--out-dir",
+        s(&out_dir),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(out_dir.join("labels.md")).expect("labels.md");
+    assert!(md.contains("| good (energy ≤ 10) |"), "{md}");
+    assert!(md.contains("10–20"), "{md}");
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out_dir.join("labels.json")).expect("json"))
+            .expect("valid json");
+    let c = &json["all"]["confusion"];
+    let total: u64 = ["good_held", "good_dropped", "bad_held", "bad_dropped"]
+        .iter()
+        .map(|k| c[k].as_u64().expect("count"))
+        .sum();
+    assert_eq!(total, 2 * (12 + 9), "{c}");
+    assert!(
+        image::open(out_dir.join("labels.png"))
+            .expect("png")
+            .width()
+            > 500
+    );
+
+    // A physics-labelled database matches with the physics shares; the ideal experiment
+    // on it and on the `both` database with --match-labels physics agree.
+    let phys = d.join("physics.gmdb");
+    assert!(
+        build(&objs, &phys, &["--labels", "physics", "--trials", "2"])
+            .status
+            .success()
+    );
+    let info = String::from_utf8_lossy(&graspmatch(&["db", "info", s(&phys)]).stdout).into_owned();
+    assert!(info.contains("labels        physics"), "{info}");
+    let ideal = |db: &Path, extra: &[&str], dir: &Path| -> serde_json::Value {
+        let mut args = vec![
+            "experiment",
+            "ideal",
+            "--db",
+            s(db),
+            "--protocol",
+            "grasp",
+            "--out-dir",
+            s(dir),
+        ];
+        args.extend(extra);
+        let o = graspmatch(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let name = std::fs::read_dir(dir)
+            .expect("dir")
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .find(|p| p.extension().is_some_and(|x| x == "json"))
+            .expect("a json report");
+        serde_json::from_slice(&std::fs::read(name).expect("read")).expect("json")
+    };
+    let a = ideal(&phys, &[], &d.join("ideal-a"));
+    let b = ideal(&both, &["--match-labels", "physics"], &d.join("ideal-b"));
+    let m = ideal(&both, &[], &d.join("ideal-m"));
+    let goods = |v: &serde_json::Value| -> Vec<bool> {
+        v[0]["records"]
+            .as_array()
+            .expect("records")
+            .iter()
+            .map(|r| r["good"].as_bool().expect("bool"))
+            .collect()
+    };
+    assert_eq!(goods(&a), goods(&b));
+    assert_ne!(
+        goods(&a),
+        goods(&m),
+        "physics and metric labels differ somewhere"
+    );
+
+    // Asking a metric-only database for physics labels fails, naming the file.
+    let metric = d.join("metric.gmdb");
+    assert!(build(&objs, &metric, &[]).status.success());
+    let o = graspmatch(&[
+        "experiment",
+        "labels",
+        "--db",
+        s(&metric),
+        "--out-dir",
+        s(&out_dir),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(
+        err.contains("metric.gmdb") && err.contains("physics"),
+        "{err}"
+    );
+}

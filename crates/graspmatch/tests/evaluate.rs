@@ -309,6 +309,10 @@ fn demo_runs_on_a_fresh_checkout_and_writes_its_report() {
         text.contains("ideal grids, leave one grasp out") && text.contains("single-view"),
         "{text}"
     );
+    assert!(
+        text.contains("quality metric against physics trials") && text.contains("| good (energy"),
+        "{text}"
+    );
     for f in [
         "summary.md",
         "summary.json",
@@ -316,6 +320,8 @@ fn demo_runs_on_a_fresh_checkout_and_writes_its_report() {
         "ideal-object-out.svg",
         "single-view.png",
         "demo.gmdb",
+        "labels.md",
+        "labels.png",
     ] {
         assert!(out.join(f).exists(), "{f} missing");
     }
