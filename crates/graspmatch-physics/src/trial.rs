@@ -58,6 +58,9 @@ pub struct TrialResult {
     pub closed_width_m: f32,
     /// Simulation steps run.
     pub steps: u32,
+    /// The object's collider was its exact mesh: its convex parts fill a gap the open
+    /// gripper occupies (a concavity narrower than the decomposition resolves).
+    pub exact_mesh: bool,
 }
 
 const PLANE: Group = Group::GROUP_1;
@@ -119,6 +122,7 @@ impl Rig {
         gripper: &Gripper,
         world_from_gripper: &Pose,
         p: &TrialParams,
+        exact_mesh: bool,
     ) -> Self {
         let mut world = PhysicsWorld::new();
         world.gravity = Vec3::new(0.0, 0.0, -9.81);
@@ -143,12 +147,19 @@ impl Rig {
                 .friction(friction)
                 .collision_groups(groups(PLANE, OBJECT | GRIPPER)),
         );
+        let shape = if exact_mesh {
+            placed.exact_shape().clone()
+        } else {
+            placed.shape().clone()
+        };
+        // Mass from the convex parts either way (a scanned mesh need not be closed).
         let (object, object_collider) = world.insert(
             RigidBodyBuilder::dynamic()
                 .pose(placed.world_from_object())
+                .additional_mass_properties(placed.mass_properties())
                 .can_sleep(false),
-            ColliderBuilder::new(placed.shape().clone())
-                .density(placed.params().density_kg_m3)
+            ColliderBuilder::new(shape)
+                .density(0.0)
                 .friction(friction)
                 .collision_groups(groups(OBJECT, PLANE | GRIPPER)),
         );
@@ -269,9 +280,17 @@ pub fn run_trial(
             object_rise_m: 0.0,
             closed_width_m: gripper.max_opening_m,
             steps: 0,
+            exact_mesh: false,
         };
     }
-    let mut rig = Rig::new(placed, gripper, world_from_gripper, p);
+    let boxes = gripper.boxes();
+    let exact_mesh = [boxes.fingers[0], boxes.fingers[1], boxes.palm]
+        .iter()
+        .any(|b| {
+            let (c, h) = centre_half(b);
+            placed.parts_overlap(&(*world_from_gripper * Pose::from_translation(c)), h)
+        });
+    let mut rig = Rig::new(placed, gripper, world_from_gripper, p, exact_mesh);
     let dt = p.timestep_s;
     let steps_for = |s: f32| (s / dt).ceil().max(1.0) as u32;
     let mut steps = 0u32;
@@ -305,6 +324,7 @@ pub fn run_trial(
         object_rise_m: rig.object_com().z - com0.z,
         closed_width_m,
         steps,
+        exact_mesh,
     };
     if !rig.both_touching() {
         return result(Outcome::Missed, &rig, steps);

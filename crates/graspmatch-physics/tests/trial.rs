@@ -143,3 +143,91 @@ fn too_heavy_a_box_slips_out_of_the_force_limited_fingers() {
     );
     assert_eq!(r.outcome, Outcome::Held, "{r:?}");
 }
+
+/// A closed mesh of the filled cells (edge `cell` metres) of `filled(i, j, k)` on an
+/// `n`-cell grid: the faces between filled and empty cells, wound outwards.
+fn voxel_mesh(n: [i32; 3], cell: f32, filled: impl Fn(i32, i32, i32) -> bool) -> Mesh {
+    let inside = |i: i32, j: i32, k: i32| {
+        (0..n[0]).contains(&i)
+            && (0..n[1]).contains(&j)
+            && (0..n[2]).contains(&k)
+            && filled(i, j, k)
+    };
+    let mut vertices = Vec::new();
+    let mut triangles = Vec::new();
+    for i in 0..n[0] {
+        for j in 0..n[1] {
+            for k in 0..n[2] {
+                if !inside(i, j, k) {
+                    continue;
+                }
+                for axis in 0..3 {
+                    for dir in [-1i32, 1] {
+                        let mut d = [0i32; 3];
+                        d[axis] = dir;
+                        if inside(i + d[0], j + d[1], k + d[2]) {
+                            continue;
+                        }
+                        // The face's four corners, counter-clockwise seen from outside.
+                        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+                        let base = [i, j, k].map(|x| x as f32);
+                        let mut corner = |a: f32, b: f32| {
+                            let mut p = base;
+                            p[axis] += if dir > 0 { 1.0 } else { 0.0 };
+                            p[u] += a;
+                            p[v] += b;
+                            vertices.push(Vec3::from(p) * cell);
+                            (vertices.len() - 1) as u32
+                        };
+                        let q = [
+                            corner(0.0, 0.0),
+                            corner(1.0, 0.0),
+                            corner(1.0, 1.0),
+                            corner(0.0, 1.0),
+                        ];
+                        if dir > 0 {
+                            triangles.push([q[0], q[1], q[2]]);
+                            triangles.push([q[0], q[2], q[3]]);
+                        } else {
+                            triangles.push([q[0], q[2], q[1]]);
+                            triangles.push([q[0], q[3], q[2]]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Mesh::new(vertices, triangles).expect("a valid mesh")
+}
+
+#[test]
+fn a_finger_in_a_slot_the_convex_parts_fill_is_simulated_on_the_exact_mesh() {
+    // A U of 1 cm cells: a 10 × 3 × 1 base and two 3-cell-thick prongs 4 cells tall,
+    // 4 cm apart. One convex part (its hull) fills the slot between the prongs.
+    let u = voxel_mesh([10, 3, 5], 0.01, |i, _, k| k == 0 || !(3..7).contains(&i));
+    assert!((u.mass_properties().volume_m3 - 0.01 * 0.01 * 0.01 * (30.0 + 72.0)).abs() < 1e-7);
+    let coarse = ObjectParams {
+        vhacd_max_hulls: 1,
+        vhacd_concavity: 1.0,
+        ..ObjectParams::default()
+    };
+    let object = PhysicsObject::new(&u, &coarse).expect("decomposes");
+    assert_eq!(object.parts(), 1, "{object:?}");
+    let placed = object.place(Pose::IDENTITY).expect("placed");
+    // From above, closing along x across the right prong (x 7..10 cm): one finger in the
+    // slot, one outside. Closing along world x: the gripper's y axis mapped onto x.
+    let rot = Quat::from_rotation_arc(Vec3::X, -Vec3::Z);
+    let rot = Quat::from_rotation_arc(rot * Vec3::Y, Vec3::X) * rot;
+    let grasp = Pose::from_parts(Vec3::new(0.085, 0.015, 0.035), rot);
+    let r = run_trial(&placed, &Gripper::pr2(), &grasp, &TrialParams::default());
+    assert!(r.exact_mesh, "{r:?}");
+    assert_eq!(r.outcome, Outcome::Held, "{r:?}");
+    assert!((r.closed_width_m - 0.03).abs() < 0.004, "{r:?}");
+    // A grasp clear of the slot keeps the convex parts.
+    let top = Pose::from_parts(
+        Vec3::new(0.05, 0.015, 0.05),
+        Quat::from_rotation_arc(Vec3::X, -Vec3::Z),
+    );
+    let r = run_trial(&placed, &Gripper::pr2(), &top, &TrialParams::default());
+    assert!(!r.exact_mesh, "{r:?}");
+}
