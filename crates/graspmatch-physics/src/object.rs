@@ -17,7 +17,7 @@ use crate::params::ObjectParams;
 pub struct PhysicsObject {
     mesh: Mesh,
     shape: SharedShape,
-    exact: SharedShape,
+    hulls: Vec<SharedShape>,
     mass: MassProperties,
     parts: usize,
     volume_m3: f32,
@@ -76,14 +76,13 @@ impl PhysicsObject {
             )));
         }
         let count = parts.len();
+        let hulls = parts.iter().map(|(_, s)| s.clone()).collect();
         let shape = SharedShape::compound(parts);
-        let exact = SharedShape::trimesh(mesh.vertices.clone(), mesh.triangles.clone())
-            .map_err(|e| PhysicsError::BadObject(format!("cannot index the mesh: {e:?}")))?;
         Ok(Self {
             mesh: mesh.clone(),
             mass: shape.mass_properties(params.density_kg_m3),
             shape,
-            exact,
+            hulls,
             parts: count,
             volume_m3,
             params: params.clone(),
@@ -128,7 +127,8 @@ impl PhysicsObject {
             .fold(f32::INFINITY, f32::min);
         Ok(PlacedObject {
             shape: self.shape.clone(),
-            exact: self.exact.clone(),
+            hulls: self.hulls.clone(),
+            mesh: self.mesh.clone(),
             mass: self.mass,
             params: self.params.clone(),
             mass_kg: self.mass_kg(),
@@ -139,10 +139,22 @@ impl PhysicsObject {
     }
 }
 
+/// The colliders of the object for one trial (object frame).
+pub struct ObjectColliders {
+    /// Convex parts that touch the plane and the fingers.
+    pub parts: Option<SharedShape>,
+    /// Convex parts that fill a gap the open gripper occupies: they touch only the plane.
+    pub plane_only: Option<SharedShape>,
+    /// The mesh's own triangles around the gripper, touching only the fingers; present
+    /// exactly when `plane_only` is.
+    pub local_mesh: Option<SharedShape>,
+}
+
 /// An object in the world of a trial: the support plane is `z = 0`, gravity along `−z`.
 pub struct PlacedObject {
     shape: SharedShape,
-    exact: SharedShape,
+    hulls: Vec<SharedShape>,
+    mesh: Mesh,
     mass: MassProperties,
     params: ObjectParams,
     mass_kg: f32,
@@ -167,27 +179,75 @@ impl PlacedObject {
         self.mass_kg
     }
 
-    /// The exact mesh as a collider shape, object frame: used instead of the convex parts
-    /// when those fill a gap the open gripper occupies.
-    pub fn exact_shape(&self) -> &SharedShape {
-        &self.exact
-    }
-
-    /// Mass properties of the convex parts (object frame), whichever collider is used.
+    /// Mass properties of the convex parts (object frame), whichever colliders are used.
     pub fn mass_properties(&self) -> MassProperties {
         self.mass
     }
 
-    /// True when the convex parts intersect the box of half extents `half` at
-    /// `world_from_box`.
-    pub fn parts_overlap(&self, world_from_box: &Pose, half: Vec3) -> bool {
-        parry3d::query::intersection_test(
-            world_from_box,
-            &parry3d::shape::Cuboid::new(half),
-            &self.world_from_object,
-            self.shape.as_ref(),
-        )
-        .is_ok_and(|i| i.intersecting)
+    /// The object's colliders for a trial with the open gripper's boxes `boxes` (centre and
+    /// half extents in the gripper frame) at `world_from_gripper`. Convex parts that
+    /// overlap a box fill a gap the real gripper fits in (a concavity narrower than the
+    /// decomposition resolves): they keep only their contact with the plane, and the mesh's
+    /// own triangles around the gripper take over their contact with the fingers.
+    pub fn colliders(&self, boxes: &[(Vec3, Vec3)], world_from_gripper: &Pose) -> ObjectColliders {
+        let object_from_gripper = self.world_from_object.inverse() * *world_from_gripper;
+        let overlaps = |hull: &SharedShape| {
+            boxes.iter().any(|&(c, h)| {
+                parry3d::query::intersection_test(
+                    &(object_from_gripper * Pose::from_translation(c)),
+                    &parry3d::shape::Cuboid::new(h),
+                    &Pose::IDENTITY,
+                    hull.as_ref(),
+                )
+                .is_ok_and(|i| i.intersecting)
+            })
+        };
+        let (filling, kept): (Vec<&SharedShape>, Vec<&SharedShape>) =
+            self.hulls.iter().partition(|h| overlaps(h));
+        if filling.is_empty() {
+            return ObjectColliders {
+                parts: Some(self.shape.clone()),
+                plane_only: None,
+                local_mesh: None,
+            };
+        }
+        // The mesh's triangles in the gripper's bounds (object frame), 1 cm wider.
+        let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        for &(c, h) in boxes {
+            for i in 0..8 {
+                let corner = c + h * Vec3::new(
+                    if i & 1 == 0 { -1.0 } else { 1.0 },
+                    if i & 2 == 0 { -1.0 } else { 1.0 },
+                    if i & 4 == 0 { -1.0 } else { 1.0 },
+                );
+                let p = object_from_gripper.transform_point(corner);
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+        let (lo, hi) = (lo - Vec3::splat(0.01), hi + Vec3::splat(0.01));
+        let mut vertices = Vec::new();
+        let mut triangles = Vec::new();
+        for t in 0..self.mesh.triangles.len() {
+            let c = self.mesh.corners(t);
+            let tlo = c[0].min(c[1]).min(c[2]);
+            let thi = c[0].max(c[1]).max(c[2]);
+            if tlo.cmple(hi).all() && thi.cmpge(lo).all() {
+                let base = vertices.len() as u32;
+                vertices.extend_from_slice(&c);
+                triangles.push([base, base + 1, base + 2]);
+            }
+        }
+        let compound = |v: Vec<&SharedShape>| {
+            (!v.is_empty()).then(|| {
+                SharedShape::compound(v.into_iter().map(|s| (Pose::IDENTITY, s.clone())).collect())
+            })
+        };
+        ObjectColliders {
+            parts: compound(kept),
+            plane_only: compound(filling),
+            local_mesh: SharedShape::trimesh(vertices, triangles).ok(),
+        }
     }
 
     /// Its pose in the world.

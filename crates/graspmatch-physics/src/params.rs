@@ -81,7 +81,7 @@ pub struct TrialParams {
 impl Default for TrialParams {
     fn default() -> Self {
         Self {
-            timestep_s: 1.0 / 200.0,
+            timestep_s: 1.0 / 1000.0,
             solver_iterations: 4,
             contact_frequency_hz: 500.0,
             close_speed_m_s: 0.15,

@@ -12,7 +12,7 @@ use rapier3d::prelude::{
 };
 use serde::Serialize;
 
-use crate::object::PlacedObject;
+use crate::object::{ObjectColliders, PlacedObject};
 use crate::params::TrialParams;
 
 /// Why a trial was not simulated.
@@ -58,14 +58,19 @@ pub struct TrialResult {
     pub closed_width_m: f32,
     /// Simulation steps run.
     pub steps: u32,
-    /// The object's collider was its exact mesh: its convex parts fill a gap the open
-    /// gripper occupies (a concavity narrower than the decomposition resolves).
-    pub exact_mesh: bool,
+    /// The fingers met the mesh's own triangles around the gripper: some convex parts fill
+    /// a gap the open gripper occupies (a concavity narrower than the decomposition
+    /// resolves), so they kept only their contact with the plane.
+    pub local_mesh: bool,
 }
 
 const PLANE: Group = Group::GROUP_1;
 const OBJECT: Group = Group::GROUP_2;
 const GRIPPER: Group = Group::GROUP_3;
+/// Convex parts that fill a gap the gripper occupies: they rest on the plane only.
+const PLANE_ONLY: Group = Group::GROUP_4;
+/// The mesh's own triangles around the gripper: they meet the fingers only.
+const FINGERS_ONLY: Group = Group::GROUP_5;
 
 fn groups(member: Group, filter: Group) -> InteractionGroups {
     InteractionGroups::new(member, filter, InteractionTestMode::And)
@@ -109,7 +114,10 @@ pub fn pre_check(
 struct Rig {
     world: PhysicsWorld,
     object: RigidBodyHandle,
-    object_collider: ColliderHandle,
+    /// The object's colliders the fingers can touch.
+    touchable: Vec<ColliderHandle>,
+    /// The object's colliders the plane can touch.
+    resting: Vec<ColliderHandle>,
     plane: ColliderHandle,
     palm: RigidBodyHandle,
     fingers: [RigidBodyHandle; 2],
@@ -122,7 +130,7 @@ impl Rig {
         gripper: &Gripper,
         world_from_gripper: &Pose,
         p: &TrialParams,
-        exact_mesh: bool,
+        colliders: ObjectColliders,
     ) -> Self {
         let mut world = PhysicsWorld::new();
         world.gravity = Vec3::new(0.0, 0.0, -9.81);
@@ -145,24 +153,38 @@ impl Rig {
             RigidBodyBuilder::fixed().translation(Vec3::new(0.0, 0.0, -0.05)),
             ColliderBuilder::cuboid(2.0, 2.0, 0.05)
                 .friction(friction)
-                .collision_groups(groups(PLANE, OBJECT | GRIPPER)),
+                .collision_groups(groups(PLANE, OBJECT | PLANE_ONLY | GRIPPER)),
         );
-        let shape = if exact_mesh {
-            placed.exact_shape().clone()
-        } else {
-            placed.shape().clone()
-        };
-        // Mass from the convex parts either way (a scanned mesh need not be closed).
-        let (object, object_collider) = world.insert(
+        // Mass from the convex parts whatever the colliders (a scan need not be closed).
+        let object = world.insert_body(
             RigidBodyBuilder::dynamic()
                 .pose(placed.world_from_object())
                 .additional_mass_properties(placed.mass_properties())
                 .can_sleep(false),
-            ColliderBuilder::new(shape)
-                .density(0.0)
-                .friction(friction)
-                .collision_groups(groups(OBJECT, PLANE | GRIPPER)),
         );
+        let mut touchable = Vec::new();
+        let mut resting = Vec::new();
+        for (shape, member, filter, touch, rest) in [
+            (colliders.parts, OBJECT, PLANE | GRIPPER, true, true),
+            (colliders.plane_only, PLANE_ONLY, PLANE, false, true),
+            (colliders.local_mesh, FINGERS_ONLY, GRIPPER, true, false),
+        ] {
+            let Some(shape) = shape else { continue };
+            let h = world.colliders.insert_with_parent(
+                ColliderBuilder::new(shape)
+                    .density(0.0)
+                    .friction(friction)
+                    .collision_groups(groups(member, filter)),
+                object,
+                &mut world.bodies,
+            );
+            if touch {
+                touchable.push(h);
+            }
+            if rest {
+                resting.push(h);
+            }
+        }
 
         let boxes = gripper.boxes();
         let (pc, ph) = centre_half(&boxes.palm);
@@ -170,13 +192,13 @@ impl Rig {
             RigidBodyBuilder::kinematic_position_based().pose(*world_from_gripper),
             ColliderBuilder::cuboid(ph.x, ph.y, ph.z)
                 .translation(pc)
-                .collision_groups(groups(GRIPPER, OBJECT)),
+                .collision_groups(groups(GRIPPER, OBJECT | FINGERS_ONLY)),
         );
         // A finger stops half a millimetre short of the centre so that closing on air
         // ends at the joint limit rather than in a finger-finger contact.
         let travel = (0.5 * gripper.max_opening_m - 0.0005).max(0.0);
         let mut fingers = [palm; 2];
-        let mut finger_colliders = [object_collider; 2];
+        let mut finger_colliders = [plane; 2];
         for (side, finger) in boxes.fingers.iter().enumerate() {
             // Finger 0 sits at −y and closes towards +y; finger 1 the reverse.
             let dir = if side == 0 { 1.0 } else { -1.0 };
@@ -190,7 +212,7 @@ impl Rig {
                     .translation(fc)
                     .mass(p.finger_mass_kg)
                     .friction(p.pad_friction)
-                    .collision_groups(groups(GRIPPER, OBJECT | PLANE)),
+                    .collision_groups(groups(GRIPPER, OBJECT | FINGERS_ONLY | PLANE)),
             );
             let limits = if side == 0 {
                 [0.0, travel]
@@ -215,7 +237,8 @@ impl Rig {
         Self {
             world,
             object,
-            object_collider,
+            touchable,
+            resting,
             plane,
             palm,
             fingers,
@@ -223,16 +246,20 @@ impl Rig {
         }
     }
 
+    fn in_contact(&self, a: &[ColliderHandle], b: ColliderHandle) -> bool {
+        a.iter().any(|&h| {
+            self.world
+                .contact_pair(h, b)
+                .is_some_and(|c| c.has_any_active_contact())
+        })
+    }
+
     fn touching(&self, side: usize) -> bool {
-        self.world
-            .contact_pair(self.object_collider, self.finger_colliders[side])
-            .is_some_and(|c| c.has_any_active_contact())
+        self.in_contact(&self.touchable, self.finger_colliders[side])
     }
 
     fn on_plane(&self) -> bool {
-        self.world
-            .contact_pair(self.object_collider, self.plane)
-            .is_some_and(|c| c.has_any_active_contact())
+        self.in_contact(&self.resting, self.plane)
     }
 
     fn both_touching(&self) -> bool {
@@ -280,17 +307,17 @@ pub fn run_trial(
             object_rise_m: 0.0,
             closed_width_m: gripper.max_opening_m,
             steps: 0,
-            exact_mesh: false,
+            local_mesh: false,
         };
     }
     let boxes = gripper.boxes();
-    let exact_mesh = [boxes.fingers[0], boxes.fingers[1], boxes.palm]
+    let physical: Vec<(Vec3, Vec3)> = [boxes.fingers[0], boxes.fingers[1], boxes.palm]
         .iter()
-        .any(|b| {
-            let (c, h) = centre_half(b);
-            placed.parts_overlap(&(*world_from_gripper * Pose::from_translation(c)), h)
-        });
-    let mut rig = Rig::new(placed, gripper, world_from_gripper, p, exact_mesh);
+        .map(centre_half)
+        .collect();
+    let colliders = placed.colliders(&physical, world_from_gripper);
+    let local_mesh = colliders.local_mesh.is_some();
+    let mut rig = Rig::new(placed, gripper, world_from_gripper, p, colliders);
     let dt = p.timestep_s;
     let steps_for = |s: f32| (s / dt).ceil().max(1.0) as u32;
     let mut steps = 0u32;
@@ -303,12 +330,13 @@ pub fn run_trial(
     for i in 0..close_max {
         rig.step_palm(start);
         steps += 1;
-        still = if i > 5 && rig.finger_speed() < 0.1 * p.close_speed_m_s {
+        still = if i as f32 * dt > 0.03 && rig.finger_speed() < 0.1 * p.close_speed_m_s {
             still + 1
         } else {
             0
         };
-        if still >= 5 {
+        // Stopped for 25 ms: on the object or at the joint limits.
+        if still as f32 * dt >= 0.025 {
             break;
         }
     }
@@ -324,7 +352,7 @@ pub fn run_trial(
         object_rise_m: rig.object_com().z - com0.z,
         closed_width_m,
         steps,
-        exact_mesh,
+        local_mesh,
     };
     if !rig.both_touching() {
         return result(Outcome::Missed, &rig, steps);

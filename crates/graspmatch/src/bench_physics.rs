@@ -32,6 +32,14 @@ struct PhysicsFigures {
     ms_per_trial_reference: f64,
     speedup_vs_reference: f64,
     nominal_agreement_with_reference: f64,
+    held_default_step: usize,
+    held_reference_step: usize,
+    local_mesh_trials: usize,
+    ms_per_trial_local_mesh: f64,
+    agreement_local_mesh: f64,
+    convex_trials: usize,
+    ms_per_trial_convex: f64,
+    agreement_convex: f64,
     paper_db_minutes: f64,
 }
 
@@ -112,8 +120,24 @@ pub fn run(args: BenchPhysicsArgs) -> anyhow::Result<()> {
 
     // One thread, the nominal pose of every grasp: the per-trial cost.
     let t = Instant::now();
-    let fast: Vec<TrialResult> = jobs.iter().map(|j| trial(j, p)).collect();
+    let timed: Vec<(TrialResult, f64)> = jobs
+        .iter()
+        .map(|j| {
+            let t = Instant::now();
+            let r = trial(j, p);
+            (r, t.elapsed().as_secs_f64())
+        })
+        .collect();
     let one = t.elapsed().as_secs_f64();
+    let fast: Vec<TrialResult> = timed.iter().map(|x| x.0).collect();
+    let exact: Vec<&(TrialResult, f64)> = timed.iter().filter(|x| x.0.local_mesh).collect();
+    let convex: Vec<&(TrialResult, f64)> = timed
+        .iter()
+        .filter(|x| !x.0.local_mesh && x.0.steps > 0)
+        .collect();
+    let mean_ms = |v: &[&(TrialResult, f64)]| {
+        1e3 * v.iter().map(|x| x.1).sum::<f64>() / v.len().max(1) as f64
+    };
     let simulated = fast.iter().filter(|r| r.steps > 0).count().max(1);
 
     // The same trials with a 5x finer step: the reference the default step is held to.
@@ -124,12 +148,26 @@ pub fn run(args: BenchPhysicsArgs) -> anyhow::Result<()> {
     let t = Instant::now();
     let slow: Vec<TrialResult> = jobs.iter().map(|j| trial(j, &reference)).collect();
     let one_ref = t.elapsed().as_secs_f64();
+    let agree_where = |exact: bool| {
+        let pairs: Vec<_> = fast
+            .iter()
+            .zip(&slow)
+            .filter(|(a, _)| a.steps > 0 && a.local_mesh == exact)
+            .collect();
+        let same = pairs
+            .iter()
+            .filter(|(a, b)| a.outcome.held() == b.outcome.held())
+            .count();
+        (same as f64 / pairs.len().max(1) as f64, pairs.len())
+    };
     let agree = fast
         .iter()
         .zip(&slow)
         .filter(|(a, b)| a.outcome.held() == b.outcome.held())
         .count() as f64
         / jobs.len().max(1) as f64;
+    let held_fast = fast.iter().filter(|r| r.outcome.held()).count();
+    let held_slow = slow.iter().filter(|r| r.outcome.held()).count();
 
     // All threads, full labels (every trial of every grasp).
     let t = Instant::now();
@@ -164,6 +202,14 @@ pub fn run(args: BenchPhysicsArgs) -> anyhow::Result<()> {
         ms_per_trial_reference: one_ref * 1e3 / simulated as f64,
         speedup_vs_reference: one_ref / one.max(1e-9),
         nominal_agreement_with_reference: agree,
+        held_default_step: held_fast,
+        held_reference_step: held_slow,
+        local_mesh_trials: exact.len(),
+        ms_per_trial_local_mesh: mean_ms(&exact),
+        agreement_local_mesh: agree_where(true).0,
+        convex_trials: convex.len(),
+        ms_per_trial_convex: mean_ms(&convex),
+        agreement_convex: agree_where(false).0,
         paper_db_minutes: 13_225.0 * p.trials as f64 / per_s_all / 60.0,
     };
     if args.json {
@@ -188,6 +234,22 @@ pub fn run(args: BenchPhysicsArgs) -> anyhow::Result<()> {
         fig.reference_timestep_s,
         fig.speedup_vs_reference,
         100.0 * fig.nominal_agreement_with_reference
+    );
+    println!(
+        "  convex parts  {:>7.1} ms a trial   ({} nominal trials; verdicts agree with the reference on {:.1}%)",
+        fig.ms_per_trial_convex,
+        fig.convex_trials,
+        100.0 * fig.agreement_convex
+    );
+    println!(
+        "  local mesh    {:>7.1} ms a trial   ({} nominal trials; verdicts agree with the reference on {:.1}%)",
+        fig.ms_per_trial_local_mesh,
+        fig.local_mesh_trials,
+        100.0 * fig.agreement_local_mesh
+    );
+    println!(
+        "held: {} nominal grasps at the default step, {} at the reference step",
+        fig.held_default_step, fig.held_reference_step
     );
     println!(
         "labelling the paper's 13,225 grasps x {} trials: {:.1} min on {} threads (target: under 20)",
