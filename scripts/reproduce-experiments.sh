@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Rebuilds the YCB database at the paper's size and reruns every experiment, writing the
-# reports and plots that README.md shows into docs/results/. Takes about 5 minutes on the
-# project's 2-core machine.
+# Rebuilds the YCB database at the paper's size, with physics-checked labels beside the
+# metric's, and reruns every experiment, writing the reports and plots that README.md shows
+# into docs/results/. Takes about 25 minutes on the project's 2-core machine (the physics
+# trials are 13 of them).
 #   scripts/reproduce-experiments.sh [MESH_FOLDER]   (default: ../shared/data/ycb)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -11,7 +12,13 @@ BIN=target/release/graspmatch
 cargo build --release --quiet
 mkdir -p "$OUT" target/experiments
 DB=target/experiments/ycb-paper.gmdb
-$BIN build-db --objects "$YCB" --out "$DB" --good 150 --bad 170 --colliding 20 --max-candidates 8000 | tail -2
+$BIN build-db --objects "$YCB" --out "$DB" --good 150 --bad 170 --colliding 20 --max-candidates 8000 \
+  --labels both | tail -3
+$BIN experiment labels --db "$DB" --out-dir "$OUT/labels"
+# Matching judged against (and voting with) the physics labels instead of the metric's.
+$BIN experiment ideal --db "$DB" --preset relaxed --match-labels physics --out-dir "$OUT/physics"
+$BIN experiment single-view --db "$DB" --objects "$YCB" --preset relaxed --match-labels physics \
+  --out-dir "$OUT/physics"
 for preset in zhang2011 relaxed; do
   $BIN experiment ideal --db "$DB" --preset "$preset" --out-dir "$OUT/$preset"
   $BIN experiment single-view --db "$DB" --objects "$YCB" --preset "$preset" --out-dir "$OUT/$preset"

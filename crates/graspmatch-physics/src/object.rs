@@ -55,7 +55,7 @@ impl PhysicsObject {
                 decomposition
                     .compute_exact_convex_hulls(&piece.vertices, &piece.triangles)
                     .into_iter()
-                    .filter_map(|(points, _)| SharedShape::convex_hull(&points))
+                    .filter_map(|(points, _)| SharedShape::convex_hull(&support_points(&points)))
                     .map(|s| (Pose::IDENTITY, s)),
             );
         }
@@ -139,15 +139,19 @@ impl PhysicsObject {
     }
 }
 
+/// Share of the closing region a convex part may fill where the mesh is empty before the
+/// part gives way to the mesh's own triangles.
+pub const PHANTOM_SHARE: f32 = 0.03;
+
 /// The colliders of the object for one trial (object frame).
 pub struct ObjectColliders {
     /// Convex parts that touch the plane and the fingers.
     pub parts: Option<SharedShape>,
     /// Convex parts that fill a gap the open gripper occupies: they touch only the plane.
     pub plane_only: Option<SharedShape>,
-    /// The mesh's own triangles around the gripper, touching only the fingers; present
-    /// exactly when `plane_only` is.
-    pub local_mesh: Option<SharedShape>,
+    /// The hull of the mesh clipped to the closing region, touching only the fingers; set
+    /// only with `plane_only`, and only when the mesh enters the closing region.
+    pub between_pads: Option<SharedShape>,
 }
 
 /// An object in the world of a trial: the support plane is `z = 0`, gravity along `−z`.
@@ -184,13 +188,24 @@ impl PlacedObject {
         self.mass
     }
 
-    /// The object's colliders for a trial with the open gripper's boxes `boxes` (centre and
-    /// half extents in the gripper frame) at `world_from_gripper`. Convex parts that
-    /// overlap a box fill a gap the real gripper fits in (a concavity narrower than the
-    /// decomposition resolves): they keep only their contact with the plane, and the mesh's
-    /// own triangles around the gripper take over their contact with the fingers.
-    pub fn colliders(&self, boxes: &[(Vec3, Vec3)], world_from_gripper: &Pose) -> ObjectColliders {
+    /// The object's colliders for a trial with the open gripper at `world_from_gripper`:
+    /// its `fingers` and `palm` (centre and half extents in the gripper frame) and `closing`,
+    /// the region between the fingers. Convex parts that overlap a box fill a gap the real gripper fits
+    /// in (a concavity narrower than the decomposition resolves); parts that fill more than
+    /// [`PHANTOM_SHARE`] of the closing region with volume the mesh does not have (the
+    /// chord of a thin curved wall) would be squeezed as if solid. Both keep only their
+    /// contact with the plane, and the hull of the mesh clipped to the closing region takes
+    /// over their contact with the fingers.
+    pub fn colliders(
+        &self,
+        fingers: [(Vec3, Vec3); 2],
+        palm: (Vec3, Vec3),
+        closing: (Vec3, Vec3),
+        world_from_gripper: &Pose,
+    ) -> ObjectColliders {
+        let boxes = [fingers[0], fingers[1], palm];
         let object_from_gripper = self.world_from_object.inverse() * *world_from_gripper;
+        let phantom = self.phantom_parts(closing, world_from_gripper);
         let overlaps = |hull: &SharedShape| {
             boxes.iter().any(|&(c, h)| {
                 parry3d::query::intersection_test(
@@ -202,42 +217,49 @@ impl PlacedObject {
                 .is_ok_and(|i| i.intersecting)
             })
         };
-        let (filling, kept): (Vec<&SharedShape>, Vec<&SharedShape>) =
-            self.hulls.iter().partition(|h| overlaps(h));
+        let mut filling: Vec<&SharedShape> = Vec::new();
+        let mut kept: Vec<&SharedShape> = Vec::new();
+        for (i, h) in self.hulls.iter().enumerate() {
+            if phantom[i] || overlaps(h) {
+                filling.push(h);
+            } else {
+                kept.push(h);
+            }
+        }
         if filling.is_empty() {
             return ObjectColliders {
                 parts: Some(self.shape.clone()),
                 plane_only: None,
-                local_mesh: None,
+                between_pads: None,
             };
         }
-        // The mesh's triangles in the gripper's bounds (object frame), 1 cm wider.
-        let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-        for &(c, h) in boxes {
-            for i in 0..8 {
-                let corner = c + h * Vec3::new(
-                    if i & 1 == 0 { -1.0 } else { 1.0 },
-                    if i & 2 == 0 { -1.0 } else { 1.0 },
-                    if i & 4 == 0 { -1.0 } else { 1.0 },
-                );
-                let p = object_from_gripper.transform_point(corner);
-                lo = lo.min(p);
-                hi = hi.max(p);
-            }
-        }
-        let (lo, hi) = (lo - Vec3::splat(0.01), hi + Vec3::splat(0.01));
-        let mut vertices = Vec::new();
-        let mut triangles = Vec::new();
+        // What the pads will squeeze: the mesh clipped to the closing region, as one convex
+        // shape (a trimesh collider cost 5 times the whole trial; a thin wall clipped is a
+        // thin slab, as it should be).
+        let (cc, ch) = closing;
+        let (lo, hi) = (cc - ch, cc + ch);
+        let gripper_from_object = object_from_gripper.inverse();
+        let mut points = Vec::new();
         for t in 0..self.mesh.triangles.len() {
-            let c = self.mesh.corners(t);
-            let tlo = c[0].min(c[1]).min(c[2]);
-            let thi = c[0].max(c[1]).max(c[2]);
+            let tri = self
+                .mesh
+                .corners(t)
+                .map(|v| gripper_from_object.transform_point(v));
+            let tlo = tri[0].min(tri[1]).min(tri[2]);
+            let thi = tri[0].max(tri[1]).max(tri[2]);
             if tlo.cmple(hi).all() && thi.cmpge(lo).all() {
-                let base = vertices.len() as u32;
-                vertices.extend_from_slice(&c);
-                triangles.push([base, base + 1, base + 2]);
+                points.extend(
+                    clip_to_box(&tri, lo, hi)
+                        .into_iter()
+                        .map(|p| object_from_gripper.transform_point(p)),
+                );
             }
         }
+        let between_pads = if points.len() >= 4 {
+            SharedShape::convex_hull(&support_points(&points))
+        } else {
+            None
+        };
         let compound = |v: Vec<&SharedShape>| {
             (!v.is_empty()).then(|| {
                 SharedShape::compound(v.into_iter().map(|s| (Pose::IDENTITY, s.clone())).collect())
@@ -246,7 +268,7 @@ impl PlacedObject {
         ObjectColliders {
             parts: compound(kept),
             plane_only: compound(filling),
-            local_mesh: SharedShape::trimesh(vertices, triangles).ok(),
+            between_pads,
         }
     }
 
@@ -260,6 +282,38 @@ impl PlacedObject {
         &self.scene
     }
 
+    /// For each convex part, whether it fills more than [`PHANTOM_SHARE`] of the closing
+    /// region (probed at 8 × 10 × 4 points) where the mesh itself is empty.
+    fn phantom_parts(&self, closing: (Vec3, Vec3), world_from_gripper: &Pose) -> Vec<bool> {
+        const N: [usize; 3] = [8, 10, 4];
+        let (c, h) = closing;
+        let object_from_world = self.world_from_object.inverse();
+        let mut counts = vec![0usize; self.hulls.len()];
+        for i in 0..N[0] {
+            for j in 0..N[1] {
+                for k in 0..N[2] {
+                    let f = Vec3::new(
+                        (i as f32 + 0.5) / N[0] as f32,
+                        (j as f32 + 0.5) / N[1] as f32,
+                        (k as f32 + 0.5) / N[2] as f32,
+                    );
+                    let p_world = world_from_gripper.transform_point(c - h + 2.0 * h * f);
+                    let p = object_from_world.transform_point(p_world);
+                    let inside: Vec<usize> = (0..self.hulls.len())
+                        .filter(|&n| self.hulls[n].contains_point(&Pose::IDENTITY, p))
+                        .collect();
+                    if !inside.is_empty() && !self.scene.contains(p_world) {
+                        for n in inside {
+                            counts[n] += 1;
+                        }
+                    }
+                }
+            }
+        }
+        let limit = (PHANTOM_SHARE * (N[0] * N[1] * N[2]) as f32).ceil() as usize;
+        counts.into_iter().map(|n| n >= limit.max(1)).collect()
+    }
+
     /// Height of the object's lowest vertex above the plane, metres (a resting pose has 0).
     pub fn clearance_m(&self) -> f32 {
         self.lowest_z_m
@@ -270,6 +324,77 @@ impl PlacedObject {
         let m = self.scene.mesh();
         m.vertices.iter().copied().sum::<Vec3>() / m.vertices.len().max(1) as f32
     }
+}
+
+/// The polygon of triangle `tri` inside the box `[lo, hi]` (Sutherland–Hodgman against its
+/// six planes): its corners, none if the triangle misses the box.
+pub fn clip_to_box(tri: &[Vec3; 3], lo: Vec3, hi: Vec3) -> Vec<Vec3> {
+    let mut poly: Vec<Vec3> = tri.to_vec();
+    for axis in 0..3 {
+        for (bound, keep_below) in [(lo[axis], false), (hi[axis], true)] {
+            if poly.is_empty() {
+                return poly;
+            }
+            let inside = |p: &Vec3| {
+                if keep_below {
+                    p[axis] <= bound
+                } else {
+                    p[axis] >= bound
+                }
+            };
+            let mut out = Vec::with_capacity(poly.len() + 1);
+            for k in 0..poly.len() {
+                let a = poly[k];
+                let b = poly[(k + 1) % poly.len()];
+                let (ia, ib) = (inside(&a), inside(&b));
+                if ia {
+                    out.push(a);
+                }
+                if ia != ib {
+                    let t = (bound - a[axis]) / (b[axis] - a[axis]);
+                    out.push(a + (b - a) * t);
+                }
+            }
+            poly = out;
+        }
+    }
+    poly
+}
+
+/// Directions whose extreme points stand in for a convex part's hull.
+const SUPPORT_DIRECTIONS: usize = 64;
+
+/// The extreme points of `points` along [`SUPPORT_DIRECTIONS`] directions spread evenly
+/// over the sphere (a Fibonacci lattice), without repeats. Their hull lies inside the hull
+/// of `points` and touches it at every one of them: never proud of the surface, and with a
+/// few dozen vertices instead of the hundreds a part of a dense scan has, which is what
+/// contact generation costs (a part with 400 vertices made a trial four times slower).
+pub fn support_points(points: &[Vec3]) -> Vec<Vec3> {
+    if points.len() <= SUPPORT_DIRECTIONS {
+        return points.to_vec();
+    }
+    // Directions spread evenly in the part's own bounding box, not in the world: a flat
+    // part would otherwise get most of its points on its two big faces.
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for &p in points {
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    let scale = (0.5 * (hi - lo)).max(Vec3::splat(1e-9));
+    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
+    let mut chosen: Vec<usize> = (0..SUPPORT_DIRECTIONS)
+        .filter_map(|i| {
+            let z = 1.0 - 2.0 * (i as f32 + 0.5) / SUPPORT_DIRECTIONS as f32;
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            let a = golden * i as f32;
+            // A normal in the box-normalised space is d / scale in the original one.
+            let d = Vec3::new(r * a.cos(), r * a.sin(), z) / scale;
+            (0..points.len()).max_by(|&x, &y| points[x].dot(d).total_cmp(&points[y].dot(d)))
+        })
+        .collect();
+    chosen.sort_unstable();
+    chosen.dedup();
+    chosen.into_iter().map(|i| points[i]).collect()
 }
 
 /// The connected pieces of `mesh`: triangles sharing a vertex position (to 1 µm, as STL files

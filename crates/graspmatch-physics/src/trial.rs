@@ -58,10 +58,10 @@ pub struct TrialResult {
     pub closed_width_m: f32,
     /// Simulation steps run.
     pub steps: u32,
-    /// The fingers met the mesh's own triangles around the gripper: some convex parts fill
-    /// a gap the open gripper occupies (a concavity narrower than the decomposition
-    /// resolves), so they kept only their contact with the plane.
-    pub local_mesh: bool,
+    /// The fingers met the hull of the mesh clipped to the closing region: some convex
+    /// parts fill a gap the open gripper occupies or the closing region where the mesh is
+    /// empty, so they kept only their contact with the plane.
+    pub between_pads: bool,
 }
 
 const PLANE: Group = Group::GROUP_1;
@@ -69,11 +69,17 @@ const OBJECT: Group = Group::GROUP_2;
 const GRIPPER: Group = Group::GROUP_3;
 /// Convex parts that fill a gap the gripper occupies: they rest on the plane only.
 const PLANE_ONLY: Group = Group::GROUP_4;
-/// The mesh's own triangles around the gripper: they meet the fingers only.
+/// The mesh clipped to the closing region: it meets the fingers only.
 const FINGERS_ONLY: Group = Group::GROUP_5;
 
 fn groups(member: Group, filter: Group) -> InteractionGroups {
     InteractionGroups::new(member, filter, InteractionTestMode::And)
+}
+
+/// How far a finger can close, metres: it stops half a millimetre short of the centre, so
+/// that closing on air ends at the joint limit rather than in a finger-finger contact.
+fn finger_travel(gripper: &Gripper) -> f32 {
+    (0.5 * gripper.max_opening_m - 0.0005).max(0.0)
 }
 
 fn centre_half(b: &Aabb) -> (Vec3, Vec3) {
@@ -167,7 +173,7 @@ impl Rig {
         for (shape, member, filter, touch, rest) in [
             (colliders.parts, OBJECT, PLANE | GRIPPER, true, true),
             (colliders.plane_only, PLANE_ONLY, PLANE, false, true),
-            (colliders.local_mesh, FINGERS_ONLY, GRIPPER, true, false),
+            (colliders.between_pads, FINGERS_ONLY, GRIPPER, true, false),
         ] {
             let Some(shape) = shape else { continue };
             let h = world.colliders.insert_with_parent(
@@ -194,9 +200,7 @@ impl Rig {
                 .translation(pc)
                 .collision_groups(groups(GRIPPER, OBJECT | FINGERS_ONLY)),
         );
-        // A finger stops half a millimetre short of the centre so that closing on air
-        // ends at the joint limit rather than in a finger-finger contact.
-        let travel = (0.5 * gripper.max_opening_m - 0.0005).max(0.0);
+        let travel = finger_travel(gripper);
         let mut fingers = [palm; 2];
         let mut finger_colliders = [plane; 2];
         for (side, finger) in boxes.fingers.iter().enumerate() {
@@ -307,16 +311,17 @@ pub fn run_trial(
             object_rise_m: 0.0,
             closed_width_m: gripper.max_opening_m,
             steps: 0,
-            local_mesh: false,
+            between_pads: false,
         };
     }
     let boxes = gripper.boxes();
-    let physical: Vec<(Vec3, Vec3)> = [boxes.fingers[0], boxes.fingers[1], boxes.palm]
-        .iter()
-        .map(centre_half)
-        .collect();
-    let colliders = placed.colliders(&physical, world_from_gripper);
-    let local_mesh = colliders.local_mesh.is_some();
+    let colliders = placed.colliders(
+        boxes.fingers.each_ref().map(centre_half),
+        centre_half(&boxes.palm),
+        centre_half(&boxes.closing_region),
+        world_from_gripper,
+    );
+    let between_pads = colliders.between_pads.is_some();
     let mut rig = Rig::new(placed, gripper, world_from_gripper, p, colliders);
     let dt = p.timestep_s;
     let steps_for = |s: f32| (s / dt).ceil().max(1.0) as u32;
@@ -324,8 +329,7 @@ pub fn run_trial(
     let start = *world_from_gripper;
 
     // Close: until the fingers stop (both on the object or at their limits), then squeeze.
-    let travel = 0.5 * gripper.max_opening_m;
-    let close_max = steps_for(travel / p.close_speed_m_s + 0.3);
+    let close_max = steps_for(0.5 * gripper.max_opening_m / p.close_speed_m_s + 0.3);
     let mut still = 0;
     for i in 0..close_max {
         rig.step_palm(start);
@@ -352,9 +356,13 @@ pub fn run_trial(
         object_rise_m: rig.object_com().z - com0.z,
         closed_width_m,
         steps,
-        local_mesh,
+        between_pads,
     };
-    if !rig.both_touching() {
+    // Both fingers at their stops means nothing is between them, whatever they touch
+    // (an object resting on closed fingers is carried, not grasped).
+    let travel = finger_travel(gripper);
+    let at_stops = offsets.iter().all(|&o| o > travel - 0.0002);
+    if at_stops || !rig.both_touching() {
         return result(Outcome::Missed, &rig, steps);
     }
 

@@ -201,7 +201,7 @@ fn voxel_mesh(n: [i32; 3], cell: f32, filled: impl Fn(i32, i32, i32) -> bool) ->
 }
 
 #[test]
-fn a_finger_in_a_slot_the_convex_parts_fill_is_simulated_on_the_local_mesh() {
+fn a_finger_in_a_slot_the_convex_parts_fill_meets_the_mesh_between_the_pads() {
     // A U of 1 cm cells: a 10 × 3 × 1 base and two 3-cell-thick prongs 4 cells tall,
     // 4 cm apart. One convex part (its hull) fills the slot between the prongs.
     let u = voxel_mesh([10, 3, 5], 0.01, |i, _, k| k == 0 || !(3..7).contains(&i));
@@ -220,7 +220,7 @@ fn a_finger_in_a_slot_the_convex_parts_fill_is_simulated_on_the_local_mesh() {
     let rot = Quat::from_rotation_arc(rot * Vec3::Y, Vec3::X) * rot;
     let grasp = Pose::from_parts(Vec3::new(0.085, 0.015, 0.035), rot);
     let r = run_trial(&placed, &Gripper::pr2(), &grasp, &TrialParams::default());
-    assert!(r.local_mesh, "{r:?}");
+    assert!(r.between_pads, "{r:?}");
     assert_eq!(r.outcome, Outcome::Held, "{r:?}");
     assert!((r.closed_width_m - 0.03).abs() < 0.004, "{r:?}");
     // A grasp clear of the slot keeps the convex parts.
@@ -229,5 +229,5 @@ fn a_finger_in_a_slot_the_convex_parts_fill_is_simulated_on_the_local_mesh() {
         Quat::from_rotation_arc(Vec3::X, -Vec3::Z),
     );
     let r = run_trial(&placed, &Gripper::pr2(), &top, &TrialParams::default());
-    assert!(!r.local_mesh, "{r:?}");
+    assert!(!r.between_pads, "{r:?}");
 }

@@ -34,9 +34,9 @@ struct PhysicsFigures {
     nominal_agreement_with_reference: f64,
     held_default_step: usize,
     held_reference_step: usize,
-    local_mesh_trials: usize,
-    ms_per_trial_local_mesh: f64,
-    agreement_local_mesh: f64,
+    between_pads_trials: usize,
+    ms_per_trial_between_pads: f64,
+    agreement_between_pads: f64,
     convex_trials: usize,
     ms_per_trial_convex: f64,
     agreement_convex: f64,
@@ -130,10 +130,10 @@ pub fn run(args: BenchPhysicsArgs) -> anyhow::Result<()> {
         .collect();
     let one = t.elapsed().as_secs_f64();
     let fast: Vec<TrialResult> = timed.iter().map(|x| x.0).collect();
-    let exact: Vec<&(TrialResult, f64)> = timed.iter().filter(|x| x.0.local_mesh).collect();
+    let exact: Vec<&(TrialResult, f64)> = timed.iter().filter(|x| x.0.between_pads).collect();
     let convex: Vec<&(TrialResult, f64)> = timed
         .iter()
-        .filter(|x| !x.0.local_mesh && x.0.steps > 0)
+        .filter(|x| !x.0.between_pads && x.0.steps > 0)
         .collect();
     let mean_ms = |v: &[&(TrialResult, f64)]| {
         1e3 * v.iter().map(|x| x.1).sum::<f64>() / v.len().max(1) as f64
@@ -152,7 +152,7 @@ pub fn run(args: BenchPhysicsArgs) -> anyhow::Result<()> {
         let pairs: Vec<_> = fast
             .iter()
             .zip(&slow)
-            .filter(|(a, _)| a.steps > 0 && a.local_mesh == exact)
+            .filter(|(a, _)| a.steps > 0 && a.between_pads == exact)
             .collect();
         let same = pairs
             .iter()
@@ -204,9 +204,9 @@ pub fn run(args: BenchPhysicsArgs) -> anyhow::Result<()> {
         nominal_agreement_with_reference: agree,
         held_default_step: held_fast,
         held_reference_step: held_slow,
-        local_mesh_trials: exact.len(),
-        ms_per_trial_local_mesh: mean_ms(&exact),
-        agreement_local_mesh: agree_where(true).0,
+        between_pads_trials: exact.len(),
+        ms_per_trial_between_pads: mean_ms(&exact),
+        agreement_between_pads: agree_where(true).0,
         convex_trials: convex.len(),
         ms_per_trial_convex: mean_ms(&convex),
         agreement_convex: agree_where(false).0,
@@ -242,10 +242,10 @@ pub fn run(args: BenchPhysicsArgs) -> anyhow::Result<()> {
         100.0 * fig.agreement_convex
     );
     println!(
-        "  local mesh    {:>7.1} ms a trial   ({} nominal trials; verdicts agree with the reference on {:.1}%)",
-        fig.ms_per_trial_local_mesh,
-        fig.local_mesh_trials,
-        100.0 * fig.agreement_local_mesh
+        "  pad hull      {:>7.1} ms a trial   ({} nominal trials; verdicts agree with the reference on {:.1}%)",
+        fig.ms_per_trial_between_pads,
+        fig.between_pads_trials,
+        100.0 * fig.agreement_between_pads
     );
     println!(
         "held: {} nominal grasps at the default step, {} at the reference step",
