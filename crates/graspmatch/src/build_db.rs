@@ -102,6 +102,11 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
     let physics = (args.labels != LabelsArg::Metric)
         .then(|| load_params(&args.physics))
         .transpose()?;
+    if physics.is_some() && !params.support_plane {
+        bail!(
+            "--labels physics and both need the support plane: the trials lift the object off it (drop --no-support-plane)"
+        );
+    }
     if !(args.scale.is_finite() && args.scale > 0.0) {
         bail!("--scale must be a positive number, got {}", args.scale);
     }

@@ -221,6 +221,38 @@ fn bad_inputs_exit_2_naming_the_problem_and_write_nothing() {
             ],
             "scale",
         ),
+        (
+            vec![
+                "--objects".into(),
+                s(&objects("bad")).into(),
+                "--labels".into(),
+                "physics".into(),
+                "--no-support-plane".into(),
+            ],
+            "support plane",
+        ),
+        (
+            vec![
+                "--objects".into(),
+                s(&objects("bad")).into(),
+                "--labels".into(),
+                "both".into(),
+                "--trials".into(),
+                "0".into(),
+            ],
+            "trial.trials",
+        ),
+        (
+            vec![
+                "--objects".into(),
+                s(&objects("bad")).into(),
+                "--labels".into(),
+                "both".into(),
+                "--physics".into(),
+                "/nonexistent/physics.toml".into(),
+            ],
+            "/nonexistent/physics.toml",
+        ),
     ];
     for (extra, needle) in cases {
         let mut args: Vec<String> = vec!["build-db".into(), "--out".into(), s(&out).into()];
