@@ -100,3 +100,41 @@ fn pieces_are_found_whatever_the_vertex_sharing() {
     assert_eq!(pieces[0].triangles.len(), 12);
     assert!((pieces[0].mass_properties().volume_m3 - 8e-6).abs() < 1e-9);
 }
+
+#[test]
+fn degenerate_meshes_decompose_or_fail_cleanly() {
+    use graspmatch_physics::{ObjectParams, PhysicsObject};
+    // A flat square: no volume. A sliver piece beside a box. A tetrahedron.
+    let flat = Mesh {
+        vertices: vec![
+            Vec3::ZERO,
+            Vec3::new(0.05, 0.0, 0.0),
+            Vec3::new(0.05, 0.05, 0.0),
+            Vec3::new(0.0, 0.05, 0.0),
+        ],
+        triangles: vec![[0, 1, 2], [0, 2, 3], [0, 2, 1], [0, 3, 2]],
+    };
+    assert!(PhysicsObject::new(&flat, &ObjectParams::default()).is_err());
+    let tetra = Mesh {
+        vertices: vec![
+            Vec3::ZERO,
+            Vec3::new(0.05, 0.0, 0.0),
+            Vec3::new(0.0, 0.05, 0.0),
+            Vec3::new(0.0, 0.0, 0.05),
+        ],
+        triangles: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+    };
+    let o = PhysicsObject::new(&tetra, &ObjectParams::default()).expect("a tetrahedron");
+    assert!(
+        (o.volume_m3() - 0.05f32.powi(3) / 6.0).abs() < 0.3 * 0.05f32.powi(3) / 6.0,
+        "{o:?}"
+    );
+    let mut with_sliver = Mesh::cuboid(Vec3::splat(0.02));
+    let base = with_sliver.vertices.len() as u32;
+    with_sliver.vertices.extend(&flat.vertices);
+    with_sliver
+        .triangles
+        .extend(flat.triangles.iter().map(|t| t.map(|i| i + base)));
+    let o = PhysicsObject::new(&with_sliver, &ObjectParams::default()).expect("box and sliver");
+    assert!((o.volume_m3() - 6.4e-5).abs() < 1e-6, "{o:?}");
+}
