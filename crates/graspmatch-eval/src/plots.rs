@@ -112,33 +112,47 @@ fn draw<DB: DrawingBackend>(
 
 /// Writes the figure of `samples` with `title` to `stem.png` and `stem.svg`.
 pub fn write_figure(stem: &Path, title: &str, samples: &[Scored]) -> Result<(), PlotError> {
-    let fonts = register_font();
-    let (w, h) = (1500u32, 500u32);
+    write_png_and_svg(
+        stem,
+        (1500, 500),
+        |r| draw(r, title, samples),
+        |r| draw(r, title, samples),
+    )
+}
+
+/// Draws a `w` × `h` figure twice, with `bitmap` to `stem.png` and with `svg` to
+/// `stem.svg` (the same drawing code, instantiated for each backend), both atomically.
+fn write_png_and_svg(
+    stem: &Path,
+    (w, h): (u32, u32),
+    bitmap: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
+    svg: impl FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), String>,
+) -> Result<(), PlotError> {
     let png = stem.with_extension("png");
     let err = |p: &Path, what: String| PlotError {
         path: p.to_path_buf(),
         what,
     };
-    if !fonts {
+    if !register_font() {
         return Err(err(&png, "the bundled font could not be loaded".into()));
     }
     let mut buf = vec![0u8; (w * h * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        draw(&root, title, samples).map_err(|m| err(&png, m))?;
+        bitmap(&root).map_err(|m| err(&png, m))?;
     }
     let img = image::RgbImage::from_raw(w, h, buf).ok_or_else(|| err(&png, "bad buffer".into()))?;
     write_atomic_with(&png, |tmp| {
         img.save_with_format(tmp, image::ImageFormat::Png)
             .map_err(|e| e.to_string())
     })?;
-    let svg = stem.with_extension("svg");
+    let svg_path = stem.with_extension("svg");
     let mut text = String::new();
     {
         let root = SVGBackend::with_string(&mut text, (w, h)).into_drawing_area();
-        draw(&root, title, samples).map_err(|m| err(&svg, m))?;
+        svg(&root).map_err(|m| err(&svg_path, m))?;
     }
-    write_atomic_with(&svg, |tmp| {
+    write_atomic_with(&svg_path, |tmp| {
         std::fs::write(tmp, text.as_bytes()).map_err(|e| e.to_string())
     })
 }
@@ -153,16 +167,6 @@ pub fn write_lines(
     log_x: bool,
     series: &[(String, Vec<(f64, f64)>)],
 ) -> Result<(), PlotError> {
-    let fonts = register_font();
-    let png = stem.with_extension("png");
-    let err = |p: &Path, what: String| PlotError {
-        path: p.to_path_buf(),
-        what,
-    };
-    if !fonts {
-        return Err(err(&png, "the bundled font could not be loaded".into()));
-    }
-    let (w, h) = (800u32, 500u32);
     let xs = series.iter().flat_map(|s| s.1.iter().map(|p| p.0));
     let ys = series.iter().flat_map(|s| s.1.iter().map(|p| p.1));
     let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
@@ -172,7 +176,10 @@ pub fn write_lines(
         (a.min(y), b.max(y))
     });
     if !(x0.is_finite() && y0.is_finite()) {
-        return Err(err(&png, "no data".into()));
+        return Err(PlotError {
+            path: stem.with_extension("png"),
+            what: "no data".into(),
+        });
     }
     let tx = |x: f64| if log_x { x.max(1e-9).log10() } else { x };
     let (x0, x1) = (tx(x0), tx(x1).max(tx(x0) + 1e-9));
@@ -184,27 +191,12 @@ pub fn write_lines(
         RGBColor(130, 60, 160),
     ];
     let bounds = (x0, x1, y0 - pad, y1 + pad);
-    let mut buf = vec![0u8; (w * h * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        lines(&root, title, x_desc, y_desc, log_x, bounds, series, &colors)
-            .map_err(|m| err(&png, m))?;
-    }
-    let img = image::RgbImage::from_raw(w, h, buf).ok_or_else(|| err(&png, "bad buffer".into()))?;
-    write_atomic_with(&png, |tmp| {
-        img.save_with_format(tmp, image::ImageFormat::Png)
-            .map_err(|e| e.to_string())
-    })?;
-    let svg = stem.with_extension("svg");
-    let mut text = String::new();
-    {
-        let root = SVGBackend::with_string(&mut text, (w, h)).into_drawing_area();
-        lines(&root, title, x_desc, y_desc, log_x, bounds, series, &colors)
-            .map_err(|m| err(&svg, m))?;
-    }
-    write_atomic_with(&svg, |tmp| {
-        std::fs::write(tmp, text.as_bytes()).map_err(|e| e.to_string())
-    })
+    write_png_and_svg(
+        stem,
+        (800, 500),
+        |r| lines(r, title, x_desc, y_desc, log_x, bounds, series, &colors),
+        |r| lines(r, title, x_desc, y_desc, log_x, bounds, series, &colors),
+    )
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -390,33 +382,10 @@ pub fn write_label_figure(
     pairs: &[crate::labels::LabelPair],
     agreement: &crate::labels::Agreement,
 ) -> Result<(), PlotError> {
-    let fonts = register_font();
-    let (w, h) = (1200u32, 500u32);
-    let png = stem.with_extension("png");
-    let err = |p: &Path, what: String| PlotError {
-        path: p.to_path_buf(),
-        what,
-    };
-    if !fonts {
-        return Err(err(&png, "the bundled font could not be loaded".into()));
-    }
-    let mut buf = vec![0u8; (w * h * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        labels_draw(&root, title, pairs, agreement).map_err(|m| err(&png, m))?;
-    }
-    let img = image::RgbImage::from_raw(w, h, buf).ok_or_else(|| err(&png, "bad buffer".into()))?;
-    write_atomic_with(&png, |tmp| {
-        img.save_with_format(tmp, image::ImageFormat::Png)
-            .map_err(|e| e.to_string())
-    })?;
-    let svg = stem.with_extension("svg");
-    let mut text = String::new();
-    {
-        let root = SVGBackend::with_string(&mut text, (w, h)).into_drawing_area();
-        labels_draw(&root, title, pairs, agreement).map_err(|m| err(&svg, m))?;
-    }
-    write_atomic_with(&svg, |tmp| {
-        std::fs::write(tmp, text.as_bytes()).map_err(|e| e.to_string())
-    })
+    write_png_and_svg(
+        stem,
+        (1200, 500),
+        |r| labels_draw(r, title, pairs, agreement),
+        |r| labels_draw(r, title, pairs, agreement),
+    )
 }

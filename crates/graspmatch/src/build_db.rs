@@ -63,11 +63,7 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
 
 fn dataset_params(args: &BuildDbArgs) -> anyhow::Result<DatasetParams> {
     let mut p = match &args.dataset {
-        Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
-            toml::from_str(&text)
-                .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.message()))?
-        }
+        Some(path) => crate::params::read_toml(path, "dataset parameters")?,
         None => DatasetParams::default(),
     };
     if args.no_support_plane {

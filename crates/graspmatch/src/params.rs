@@ -5,6 +5,16 @@ use graspmatch_core::MatchConfig;
 
 use crate::cli::{ParamsArgs, ParamsSource};
 
+/// The TOML file `path` read as a `T`; errors name the file and say it is not `what`.
+pub fn read_toml<T: serde::de::DeserializeOwned>(
+    path: &std::path::Path,
+    what: &str,
+) -> anyhow::Result<T> {
+    let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
+    toml::from_str(&text)
+        .map_err(|e| anyhow::anyhow!("{}: not valid {what}: {}", path.display(), e.message()))
+}
+
 /// The validated parameters `source` names.
 pub fn load(source: &ParamsSource) -> anyhow::Result<MatchConfig> {
     let config = match &source.params {

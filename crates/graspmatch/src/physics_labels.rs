@@ -4,7 +4,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use graspmatch_core::Gripper;
 use graspmatch_geometry::Mesh;
 use graspmatch_geometry::dataset::ObjectDataset;
@@ -17,11 +17,7 @@ use crate::progress;
 /// The physics parameters of `args`: the file's, or the defaults, with overrides applied.
 pub fn load_params(args: &PhysicsArgs) -> anyhow::Result<PhysicsParams> {
     let mut p = match &args.file {
-        Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
-            toml::from_str(&text)
-                .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.message()))?
-        }
+        Some(path) => crate::params::read_toml(path, "physics parameters")?,
         None => PhysicsParams::default(),
     };
     if let Some(n) = args.trials {
