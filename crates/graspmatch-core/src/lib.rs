@@ -36,6 +36,7 @@
 //! # Ok::<(), graspmatch_core::CoreError>(())
 //! ```
 
+pub mod baseline;
 pub mod cell;
 pub mod config;
 pub mod database;
@@ -50,6 +51,7 @@ pub mod score;
 pub mod spec;
 pub mod synth;
 
+pub use baseline::{Baseline, hybrid_score};
 pub use cell::Cell;
 pub use config::{LevelParams, LimitTarget, MatchConfig, RankBy};
 pub use database::{DatabaseView, GridDatabase};

@@ -92,6 +92,14 @@ impl Record {
             ..self.scored()
         }
     }
+
+    /// The hybrid score (mean of matching and baseline) as a metrics sample.
+    pub fn hybrid_scored(&self) -> Scored {
+        Scored {
+            score: graspmatch_core::hybrid_score(self.score, self.baseline),
+            ..self.scored()
+        }
+    }
 }
 
 /// The contiguous entry range of every object of `db`, indexed by object.

@@ -3,7 +3,8 @@
 //! The paper's experiments (section IV) and the questions it leaves open, with their metrics
 //! and plots: leave-one-out on ideal grids, single-view scans, database size, pruning.
 
-pub mod baseline;
+/// The database-free baseline scorer (in the core library, so that queries can use it).
+pub use graspmatch_core::baseline;
 pub mod experiments;
 pub mod labels;
 pub mod metrics;

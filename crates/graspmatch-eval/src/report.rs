@@ -29,16 +29,20 @@ pub struct Group {
     pub all_unknown: usize,
     /// The database-free baseline's figures on the same grasps.
     pub baseline: Summary,
+    /// The hybrid score's (mean of matching and baseline) figures on the same grasps.
+    pub hybrid: Summary,
 }
 
 /// A group of `records`.
 pub fn group(name: &str, records: &[&Record]) -> Group {
     let scored: Vec<Scored> = records.iter().map(|r| r.scored()).collect();
     let base: Vec<Scored> = records.iter().map(|r| r.baseline_scored()).collect();
+    let hybrid: Vec<Scored> = records.iter().map(|r| r.hybrid_scored()).collect();
     Group {
         name: name.into(),
         summary: summarise(&scored),
         baseline: summarise(&base),
+        hybrid: summarise(&hybrid),
         no_match: records
             .iter()
             .filter(|r| r.status == graspmatch_core::Status::NoMatch)
@@ -113,18 +117,18 @@ pub fn markdown(reports: &[Report]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| experiment | group | grasps (good) | no match | ROC AUC | AP | FP@0.5 | FN@0.5 | FP@0.7 | FN@0.7 | FP@0.9 | FN@0.9 | baseline AUC | baseline AP |"
+        "| experiment | group | grasps (good) | no match | ROC AUC | AP | FP@0.5 | FN@0.5 | FP@0.7 | FN@0.7 | FP@0.9 | FN@0.9 | baseline AUC | baseline AP | hybrid AUC |"
     );
     let _ = writeln!(
         s,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for r in reports {
         for g in &r.groups {
             let t = &g.summary.thresholds;
             let _ = writeln!(
                 s,
-                "| {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 r.experiment,
                 g.name,
                 g.summary.grasps,
@@ -140,12 +144,13 @@ pub fn markdown(reports: &[Report]) -> String {
                 pct(t[2].false_negative_rate),
                 opt(g.baseline.roc_auc),
                 opt(g.baseline.average_precision),
+                opt(g.hybrid.roc_auc),
             );
         }
     }
     let _ = writeln!(
         s,
-        "| paper, ideal grids (IV.A) | all | 13,225 (5,323) | few | – | – | – | – | – | – | ~{} | ~{} | – | – |",
+        "| paper, ideal grids (IV.A) | all | 13,225 (5,323) | few | – | – | – | – | – | – | ~{} | ~{} | – | – | – |",
         pct(PAPER_IDEAL_FP_AT_09),
         pct(PAPER_IDEAL_FN_AT_09)
     );

@@ -103,6 +103,15 @@ pub struct BuildDbArgs {
     pub source: ParamsSource,
 }
 
+/// `evaluate --score`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum, PartialEq, Eq)]
+pub enum ScoreArg {
+    /// The graspable feature score (the paper's).
+    Matching,
+    /// The mean of the graspable feature score and the baseline's.
+    Hybrid,
+}
+
 /// `build-db --labels`.
 #[derive(Debug, Clone, Copy, clap::ValueEnum, PartialEq, Eq)]
 pub enum LabelsArg {
@@ -259,6 +268,11 @@ pub struct EvaluateArgs {
     /// Refuse a database built for another gripper (a preset name or a file).
     #[arg(long)]
     pub gripper: Option<String>,
+    /// What `score` is: the graspable feature score, or its mean with the database-free
+    /// baseline's (`hybrid`: better ranked on the YCB experiments, README). The baseline's
+    /// own score is always written beside it.
+    #[arg(long, value_enum, default_value = "matching")]
+    pub score: ScoreArg,
     /// Matching mode.
     #[arg(long, value_enum, default_value = "pruned")]
     pub mode: ModeArg,

@@ -6,7 +6,7 @@ use graspmatch_db::Database;
 use graspmatch_sensor::Observations;
 use rayon::prelude::*;
 
-use crate::cli::{EvaluateArgs, ModeArg};
+use crate::cli::{EvaluateArgs, ModeArg, ScoreArg};
 use crate::grasps_io::{Grasp, ScoreRecord, ScoresFile, read_grasps, write_json_out};
 
 /// The grid pyramid of each grasp, extracted from `obs`, in parallel.
@@ -21,27 +21,42 @@ pub fn pyramids(
         .collect()
 }
 
-/// Scores of `grasps` from `obs` with `matcher`.
+/// Scores of `grasps` from `obs` with `matcher`, and the baseline's score of each grid.
 pub fn score(
     obs: &Observations,
     grasps: &[Grasp],
     matcher: &Matcher<'_>,
+    gripper: &graspmatch_core::Gripper,
     mode: MatchMode,
-) -> anyhow::Result<Vec<Evaluation>> {
+) -> anyhow::Result<(Vec<Evaluation>, Vec<f64>)> {
     let spec = matcher.database().spec().clone();
     let p = pyramids(obs, grasps, &spec)?;
-    Ok(matcher.evaluate_many(&p, mode)?)
+    let baseline = graspmatch_core::Baseline::new(&spec, gripper);
+    let base = p.iter().map(|q| baseline.score(q.finest())).collect();
+    Ok((matcher.evaluate_many(&p, mode)?, base))
 }
 
-/// The scores file of `evals`.
-pub fn scores_file(grasps: &[Grasp], evals: &[Evaluation]) -> ScoresFile {
+/// The scores file of `evals` and the baseline scores `base`; with `hybrid`, each score is
+/// the mean of the two.
+pub fn scores_file(
+    grasps: &[Grasp],
+    evals: &[Evaluation],
+    base: &[f64],
+    hybrid: bool,
+) -> ScoresFile {
     ScoresFile {
         scores: grasps
             .iter()
             .zip(evals)
-            .map(|(g, e)| ScoreRecord {
+            .zip(base)
+            .map(|((g, e), &b)| ScoreRecord {
                 id: g.id.clone(),
-                score: e.score,
+                score: if hybrid {
+                    graspmatch_core::hybrid_score(e.score, b)
+                } else {
+                    e.score
+                },
+                baseline: Some(b),
                 status: e.status,
                 known_fraction: e.known_fraction,
                 neighbours: e.neighbours.len(),
@@ -100,6 +115,9 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
         ModeArg::Pruned => MatchMode::Pruned,
         ModeArg::Exhaustive => MatchMode::Exhaustive,
     };
-    let evals = score(&obs, &grasps, &matcher, mode)?;
-    write_json_out(args.out.as_deref(), &scores_file(&grasps, &evals))
+    let (evals, base) = score(&obs, &grasps, &matcher, &db.metadata().gripper, mode)?;
+    write_json_out(
+        args.out.as_deref(),
+        &scores_file(&grasps, &evals, &base, args.score == ScoreArg::Hybrid),
+    )
 }

@@ -83,8 +83,12 @@ pub fn read_grasps(path: &Path) -> anyhow::Result<Vec<Grasp>> {
 pub struct ScoreRecord {
     /// The grasp's id.
     pub id: String,
-    /// The graspable feature score in [0, 1].
+    /// The graspable feature score in [0, 1] (with `--score hybrid`, its mean with
+    /// `baseline`).
     pub score: f64,
+    /// The database-free baseline's score of the same grid, in [0, 1].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub baseline: Option<f64>,
     /// `matched`, `all_unknown` or `no_match`.
     pub status: graspmatch_core::Status,
     /// Fraction of the grid's finest cells that are known.

@@ -150,6 +150,27 @@ fn evaluate_scores_every_grasp_in_order_from_depth_or_cloud() {
     e.extend(["--mode", "exhaustive"]);
     let ex: serde_json::Value = serde_json::from_str(&ok(&graspmatch(&e))).expect("json");
     assert_eq!(ex["scores"][0]["status"], "matched");
+    // Every score comes with the baseline's; --score hybrid writes their mean.
+    let mut h = a.clone();
+    h.extend(["--score", "hybrid"]);
+    let hy: serde_json::Value = serde_json::from_str(&ok(&graspmatch(&h))).expect("json");
+    for (m, x) in v["scores"]
+        .as_array()
+        .expect("scores")
+        .iter()
+        .zip(hy["scores"].as_array().expect("scores"))
+    {
+        let base = m["baseline"].as_f64().expect("a baseline score");
+        assert!((0.0..=1.0).contains(&base));
+        assert_eq!(x["baseline"].as_f64(), Some(base));
+        let want = 0.5 * (m["score"].as_f64().expect("score") + base);
+        assert!(
+            (x["score"].as_f64().expect("score") - want).abs() < 1e-9,
+            "{x}"
+        );
+    }
+    // The grasp under the table sees nothing: the baseline, like matching, says 0.5.
+    assert_eq!(v["scores"][1]["baseline"].as_f64(), Some(0.5));
 }
 
 #[test]

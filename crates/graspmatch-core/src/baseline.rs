@@ -11,7 +11,7 @@
 //! - pulled towards 0.5 by the share of closing-region cells that are unknown (what the
 //!   sensor did not see counts as neither good nor bad).
 
-use graspmatch_core::{Cell, GridSpec, Gripper, TriGrid};
+use crate::{Cell, GridSpec, Gripper, TriGrid};
 
 /// The cells the baseline looks at, computed once per grid spec and gripper.
 #[derive(Debug, Clone)]
@@ -79,4 +79,13 @@ impl Baseline {
         let seen = 1.0 - unknown as f64 / total;
         0.5 + (s - 0.5) * seen
     }
+}
+
+/// The hybrid score: the mean of the graspable feature score and the baseline's, in [0, 1].
+///
+/// The two fail in different places (matching on objects unlike the database's, the
+/// baseline where the local geometry misleads), and their mean ranks grasps better than
+/// either on the YCB experiments (README). The equal weights are fixed, not fitted.
+pub fn hybrid_score(matching: f64, baseline: f64) -> f64 {
+    (0.5 * (matching + baseline)).clamp(0.0, 1.0)
 }
