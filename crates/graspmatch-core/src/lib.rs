@@ -3,7 +3,8 @@
 //! The matching core of graspmatch, after Zhang, Ciocarlie and Hsiao, "Grasp Evaluation With
 //! Graspable Feature Matching": tri-state voxel grids around a grasp, multi-resolution
 //! pyramids, the weighted cell distance in which unknown matches anything, hierarchical
-//! coarse-to-fine pruning, and the weighted nearest-neighbour graspable feature score.
+//! coarse-to-fine pruning, and the weighted nearest-neighbour graspable feature score;
+//! beside it, a database-free baseline scorer of the same grids and the hybrid of the two.
 //!
 //! This crate does no I/O. Grids come from meshes (`graspmatch-geometry`) or sensors
 //! (`graspmatch-sensor`); databases are stored by `graspmatch-db`.
