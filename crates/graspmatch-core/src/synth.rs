@@ -4,7 +4,7 @@
 //!
 //! The grids are shaped like real ones (solid, contiguous, surfaces crossing the gripper),
 //! so pruning behaves as it would on real data; uniform noise would not. A synthetic label
-//! ([`SyntheticScene::label`]) makes the grids carry a learnable signal: a grasp is good when
+//! ([`SyntheticLabeler::label`]) makes the grids carry a learnable signal: a grasp is good when
 //! the closing region holds a fair amount of material and the fingers and palm are clear.
 
 use rand::{Rng, RngExt, SeedableRng};
