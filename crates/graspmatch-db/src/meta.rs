@@ -87,7 +87,7 @@ impl EntryMeta {
         b
     }
 
-    /// A record from its bytes (exactly [`ENTRY_RECORD_LEN`] long).
+    /// A record from its bytes (exactly 40 bytes long).
     pub fn decode(b: &[u8]) -> Self {
         let f = |i: usize| f32_at(b, 8 + 4 * i);
         Self {

@@ -30,7 +30,7 @@ pub fn write(
     write_with_physics(path, grids, entries, meta, None)
 }
 
-/// As [`write`], with an optional physics section: each entry's share of physics trials
+/// As [`write()`], with an optional physics section: each entry's share of physics trials
 /// that held, in `[0, 1]` (see `graspmatch-physics`).
 pub fn write_with_physics(
     path: &Path,

@@ -1,5 +1,5 @@
 //! The grasp quality metric that labels database grasps, in the spirit of the paper's
-//! (its reference [1]): lower is better, 0 to 10 is a good grasp, above 10 bad, −1 a grasp
+//! (its reference \[1\]): lower is better, 0 to 10 is a good grasp, above 10 bad, −1 a grasp
 //! whose open gripper collides. The formula and constants are in `docs/quality.md`.
 //!
 //! Simulation: each finger pad is sampled by a grid of points on its inner face; rays from

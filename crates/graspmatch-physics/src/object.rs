@@ -364,7 +364,7 @@ pub fn clip_to_box(tri: &[Vec3; 3], lo: Vec3, hi: Vec3) -> Vec<Vec3> {
 /// Directions whose extreme points stand in for a convex part's hull.
 const SUPPORT_DIRECTIONS: usize = 64;
 
-/// The extreme points of `points` along [`SUPPORT_DIRECTIONS`] directions spread evenly
+/// The extreme points of `points` along 64 directions spread evenly
 /// over the sphere (a Fibonacci lattice), without repeats. Their hull lies inside the hull
 /// of `points` and touches it at every one of them: never proud of the surface, and with a
 /// few dozen vertices instead of the hundreds a part of a dense scan has, which is what
