@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use crate::object::PlacedObject;
 use crate::params::TrialParams;
-use crate::trial::{NotRun, Outcome, TrialResult, pre_check, run_trial};
+use crate::trial::{NotRun, Outcome, TrialResult, run_trial};
 
 /// The physics label of one grasp.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -73,7 +73,9 @@ pub fn label_grasp(
     params: &TrialParams,
     seed: u64,
 ) -> PhysicsLabel {
-    if let Some(why) = pre_check(placed, gripper, world_from_gripper) {
+    // The nominal trial makes the pre-trial checks: if it cannot run, no trial counts.
+    let nominal = run_trial(placed, gripper, world_from_gripper, params);
+    if let Outcome::NotRun(why) = nominal.outcome {
         return PhysicsLabel {
             held: 0,
             trials: 0,
@@ -83,17 +85,14 @@ pub fn label_grasp(
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut results = Vec::with_capacity(params.trials as usize);
-    for t in 0..params.trials {
-        let pose = if t == 0 {
-            *world_from_gripper
-        } else {
-            perturb(
-                world_from_gripper,
-                params.perturb_position_m,
-                params.perturb_rotation_deg,
-                &mut rng,
-            )
-        };
+    results.push(nominal);
+    for _ in 1..params.trials {
+        let pose = perturb(
+            world_from_gripper,
+            params.perturb_position_m,
+            params.perturb_rotation_deg,
+            &mut rng,
+        );
         results.push(run_trial(placed, gripper, &pose, params));
     }
     PhysicsLabel {

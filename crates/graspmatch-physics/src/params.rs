@@ -167,35 +167,31 @@ impl PhysicsParams {
                 t.min_lift_share
             )));
         }
-        if t.trials == 0 || t.trials > 100 {
-            return Err(PhysicsError::BadParams(format!(
-                "trial.trials must lie in 1..=100, got {}",
-                t.trials
-            )));
-        }
-        if t.solver_iterations == 0 || t.solver_iterations > 64 {
-            return Err(PhysicsError::BadParams(format!(
-                "trial.solver_iterations must lie in 1..=64, got {}",
-                t.solver_iterations
-            )));
-        }
-        if !(8..=256).contains(&o.vhacd_resolution) {
-            return Err(PhysicsError::BadParams(format!(
-                "object.vhacd_resolution must lie in 8..=256, got {}",
-                o.vhacd_resolution
-            )));
-        }
-        if o.vhacd_max_hulls == 0 || o.vhacd_max_hulls > 1024 {
-            return Err(PhysicsError::BadParams(format!(
-                "object.vhacd_max_hulls must lie in 1..=1024, got {}",
-                o.vhacd_max_hulls
-            )));
-        }
-        if t.shake_cycles > 100 {
-            return Err(PhysicsError::BadParams(format!(
-                "trial.shake_cycles must be at most 100, got {}",
-                t.shake_cycles
-            )));
+        let counts = [
+            ("trial.trials", t.trials as usize, 1, 100),
+            ("trial.solver_iterations", t.solver_iterations, 1, 64),
+            (
+                "object.vhacd_resolution",
+                o.vhacd_resolution as usize,
+                8,
+                256,
+            ),
+            (
+                "object.vhacd_max_hulls",
+                o.vhacd_max_hulls as usize,
+                1,
+                1024,
+            ),
+            ("trial.shake_cycles", t.shake_cycles as usize, 0, 100),
+        ];
+        for (name, v, lo, hi) in counts {
+            if !(lo..=hi).contains(&v) {
+                return Err(PhysicsError::BadParams(if lo == 0 {
+                    format!("{name} must be at most {hi}, got {v}")
+                } else {
+                    format!("{name} must lie in {lo}..={hi}, got {v}")
+                }));
+            }
         }
         Ok(())
     }
