@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::GeometryError;
 use crate::mesh::Mesh;
-use crate::quality::{Quality, QualityParams, evaluate};
+use crate::quality::{Quality, QualityParams, evaluate_robust};
 use crate::sampling::{SamplingParams, antipodal, perturb};
 use crate::scene::Scene;
 use crate::stable::stable_poses;
@@ -218,7 +218,7 @@ pub fn build_object(
         }
         candidates += 1;
         let t = Instant::now();
-        let q = evaluate(scene, gripper, &pose, &params.quality);
+        let q = evaluate_robust(scene, gripper, &pose, &params.quality);
         timings.quality += t.elapsed();
         let item = (pi as u32, pose, q);
         if q.energy < 0.0 {

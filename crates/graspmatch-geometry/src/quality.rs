@@ -10,7 +10,7 @@
 //! approach axis. Two contacts hold against any wrench (force closure, two soft contacts)
 //! when the line between the contact centres lies inside both friction cones.
 
-use glam::Vec3;
+use glam::{Quat, Vec3};
 use graspmatch_core::Gripper;
 use parry3d::math::Pose;
 use serde::{Deserialize, Serialize};
@@ -44,6 +44,77 @@ pub struct QualityParams {
     pub w_force_closure: f32,
     /// Energy of a grasp where a finger touches nothing, and the largest energy.
     pub max_energy: f32,
+    /// The energy under small pose errors ([`evaluate_robust`]). A database whose recorded
+    /// parameters lack this table was labelled at the nominal pose only.
+    #[serde(default = "PoseErrors::nominal_only")]
+    pub pose_errors: PoseErrors,
+}
+
+/// The small pose errors a grasp's energy is taken over: the nominal pose and, along and
+/// about each gripper axis, a shift of `±translation_m` and a turn of `±rotation_deg`
+/// (12 more poses). The robust energy is the median of the 13 energies, an error pose whose
+/// gripper collides counting as the largest energy.
+///
+/// Why: at the nominal pose alone a shift of 2.5 mm, less than one finest cell, turns a
+/// quarter of the good grasps of the YCB objects bad (a tenth to above 30: the palm touches,
+/// a pad slides off an edge, the contact normals leave the friction cone). The paper's
+/// matching rests on the opposite ("a shift of 2.5 mm is typically not enough to
+/// drastically change the quality of a grasp"), and no robot places its gripper better
+/// than that; Dex-Net's robust metrics take quality under pose uncertainty for the same
+/// reason. The median keeps a grasp good when most of its neighbourhood is good.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PoseErrors {
+    /// Take the median over the error poses (`false`: the nominal pose's energy alone).
+    pub enabled: bool,
+    /// Shift along each gripper axis, metres.
+    pub translation_m: f32,
+    /// Turn about each gripper axis, degrees.
+    pub rotation_deg: f32,
+}
+
+impl Default for PoseErrors {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            translation_m: 0.0025,
+            rotation_deg: 3.0,
+        }
+    }
+}
+
+impl PoseErrors {
+    /// The nominal pose only (the paper's literal metric; databases built before the robust
+    /// energy existed).
+    pub fn nominal_only() -> Self {
+        Self {
+            enabled: false,
+            ..Self::default()
+        }
+    }
+
+    /// The error poses in the gripper frame (`gripper_from_error_pose`), nominal first; one
+    /// pose when disabled.
+    pub fn stencil(&self) -> Vec<Pose> {
+        let mut out = vec![Pose::identity()];
+        if !self.enabled {
+            return out;
+        }
+        let r = self.rotation_deg.to_radians();
+        for axis in [Vec3::X, Vec3::Y, Vec3::Z] {
+            for sign in [-1.0f32, 1.0] {
+                out.push(Pose::from_parts(
+                    axis * sign * self.translation_m,
+                    Quat::IDENTITY,
+                ));
+                out.push(Pose::from_parts(
+                    Vec3::ZERO,
+                    Quat::from_axis_angle(axis, sign * r),
+                ));
+            }
+        }
+        out
+    }
 }
 
 impl Default for QualityParams {
@@ -59,6 +130,7 @@ impl Default for QualityParams {
             w_palm: 5.0,
             w_force_closure: 60.0,
             max_energy: 100.0,
+            pose_errors: PoseErrors::default(),
         }
     }
 }
@@ -78,6 +150,8 @@ pub struct Quality {
     pub width_m: f32,
     /// Whether the two contacts are in force closure.
     pub force_closure: bool,
+    /// The energy at the nominal pose alone (equal to `energy` when pose errors are off).
+    pub nominal_energy: f32,
 }
 
 impl Quality {
@@ -90,6 +164,7 @@ impl Quality {
             palm_gap_m: 0.0,
             width_m: 0.0,
             force_closure: false,
+            nominal_energy: -1.0,
         }
     }
 
@@ -108,7 +183,42 @@ struct PadContact {
     normal: Vec3,
 }
 
-/// The quality of the grasp at `world_from_gripper`.
+/// The quality of the grasp at `world_from_gripper` under the pose errors of
+/// `params.pose_errors`: the nominal pose's parts (contacts, alignment, palm gap, width)
+/// with the robust energy. A grasp whose nominal pose collides is colliding.
+pub fn evaluate_robust(
+    scene: &Scene,
+    gripper: &Gripper,
+    world_from_gripper: &Pose,
+    params: &QualityParams,
+) -> Quality {
+    let nominal = evaluate(scene, gripper, world_from_gripper, params);
+    if !params.pose_errors.enabled || nominal.energy < 0.0 {
+        return nominal;
+    }
+    let mut energies: Vec<f32> = params
+        .pose_errors
+        .stencil()
+        .iter()
+        .skip(1)
+        .map(|e| {
+            let q = evaluate(scene, gripper, &(*world_from_gripper * *e), params);
+            if q.energy < 0.0 {
+                params.max_energy
+            } else {
+                q.energy
+            }
+        })
+        .collect();
+    energies.push(nominal.energy);
+    energies.sort_by(f32::total_cmp);
+    Quality {
+        energy: energies[energies.len() / 2],
+        ..nominal
+    }
+}
+
+/// The quality of the grasp at `world_from_gripper`, at that pose alone.
 pub fn evaluate(
     scene: &Scene,
     gripper: &Gripper,
@@ -131,6 +241,7 @@ pub fn evaluate(
             palm_gap_m: palm_gap(scene, gripper, world_from_gripper),
             width_m: 0.0,
             force_closure: false,
+            nominal_energy: params.max_energy,
         };
     };
     let palm = palm_gap(scene, gripper, world_from_gripper);
@@ -161,6 +272,7 @@ pub fn evaluate(
         palm_gap_m: palm,
         width_m: (gripper.max_opening_m - l.travel_m - r.travel_m).max(0.0),
         force_closure,
+        nominal_energy: energy,
     }
 }
 

@@ -3,7 +3,7 @@
 use glam::{Quat, Vec3};
 use graspmatch_core::{Cell, GridSpec, Gripper};
 use graspmatch_geometry::dataset::{DatasetParams, build_object};
-use graspmatch_geometry::quality::{QualityParams, evaluate};
+use graspmatch_geometry::quality::{PoseErrors, QualityParams, evaluate, evaluate_robust};
 use graspmatch_geometry::sampling::gripper_pose;
 use graspmatch_geometry::scene::{Scene, triangle_overlaps_box};
 use graspmatch_geometry::stable::stable_poses;
@@ -313,4 +313,122 @@ fn mesh_files_round_trip_and_bad_ones_are_named() {
         assert!(err.to_string().contains(name), "{name}: {err}");
     }
     assert!(Mesh::load(&temp("missing.stl"), 1.0).is_err());
+}
+
+/// The robust energy by its definition: the median of the nominal energy and the energies
+/// at the 12 error poses, an error pose that collides counting as the largest energy.
+fn reference_robust(scene: &Scene, g: &Gripper, pose: &Pose, p: &QualityParams) -> f32 {
+    let nominal = evaluate(scene, g, pose, p).energy;
+    if nominal < 0.0 {
+        return nominal;
+    }
+    let t = p.pose_errors.translation_m;
+    let r = p.pose_errors.rotation_deg.to_radians();
+    let mut e = vec![nominal];
+    for axis in [Vec3::X, Vec3::Y, Vec3::Z] {
+        for s in [-1.0f32, 1.0] {
+            let shifted = *pose * Pose::from_parts(axis * s * t, Quat::IDENTITY);
+            let turned = *pose * Pose::from_parts(Vec3::ZERO, Quat::from_axis_angle(axis, s * r));
+            for q in [shifted, turned] {
+                let x = evaluate(scene, g, &q, p).energy;
+                e.push(if x < 0.0 { p.max_energy } else { x });
+            }
+        }
+    }
+    assert_eq!(e.len(), 13);
+    e.sort_by(f32::total_cmp);
+    e[6]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    #[test]
+    fn robust_energy_is_the_median_over_the_error_poses(
+        x in -0.03f32..0.03, y in -0.03f32..0.03, z in 0.07f32..0.125, turn in -0.8f32..0.8,
+    ) {
+        let scene = box_on_table();
+        let g = Gripper::pr2();
+        let p = QualityParams::default();
+        let pose = gripper_pose(
+            Vec3::new(x, y, z),
+            Vec3::NEG_Z,
+            Quat::from_rotation_z(turn) * Vec3::Y,
+        );
+        let q = evaluate_robust(&scene, &g, &pose, &p);
+        let nominal = evaluate(&scene, &g, &pose, &p);
+        prop_assert_eq!(q.energy, reference_robust(&scene, &g, &pose, &p));
+        // The parts other than the energy are the nominal pose's.
+        prop_assert_eq!(q.nominal_energy, nominal.energy);
+        prop_assert_eq!(q.contact, nominal.contact);
+        prop_assert_eq!(q.width_m, nominal.width_m);
+    }
+}
+
+#[test]
+fn robust_energy_forgives_a_minority_of_bad_error_poses() {
+    let scene = box_on_table();
+    let g = Gripper::pr2();
+    let p = QualityParams::default();
+    // The palm 1 mm above the box top: a 2.5 mm push along the approach, and 3° turns about
+    // the two axes that tip the palm, collide; most error poses still hold.
+    let pose = top_grasp(Vec3::new(0.0, 0.0, 0.08));
+    let colliding = p
+        .pose_errors
+        .stencil()
+        .iter()
+        .filter(|e| evaluate(&scene, &g, &(pose * **e), &p).energy < 0.0)
+        .count();
+    assert!(
+        (1..=6).contains(&colliding),
+        "{colliding} error poses collide"
+    );
+    let q = evaluate_robust(&scene, &g, &pose, &p);
+    assert!(q.is_good(), "{q:?}");
+    // A grasp whose nominal pose collides is colliding, whatever its neighbours.
+    let low = top_grasp(Vec3::new(0.0, 0.0, 0.077));
+    assert_eq!(evaluate_robust(&scene, &g, &low, &p).energy, -1.0);
+    // Pose errors off: the nominal energy itself.
+    let nominal = QualityParams {
+        pose_errors: PoseErrors::nominal_only(),
+        ..QualityParams::default()
+    };
+    for z in [0.08, 0.1, 0.116, 0.12] {
+        let pose = top_grasp(Vec3::new(0.004, -0.01, z));
+        assert_eq!(
+            evaluate_robust(&scene, &g, &pose, &nominal),
+            evaluate(&scene, &g, &pose, &nominal)
+        );
+    }
+}
+
+#[test]
+fn the_error_stencil_is_the_nominal_pose_and_twelve_small_errors() {
+    let e = PoseErrors::default();
+    assert!(e.enabled);
+    let s = e.stencil();
+    assert_eq!(s.len(), 13);
+    assert_eq!(s[0], Pose::identity());
+    for p in &s[1..] {
+        let shift = p.translation.length();
+        let turn = p.rotation.angle_between(Quat::IDENTITY);
+        assert!(
+            ((shift - e.translation_m).abs() < 1e-7 && turn < 1e-6)
+                || (shift < 1e-9 && (turn - e.rotation_deg.to_radians()).abs() < 1e-5),
+            "{p:?}"
+        );
+    }
+    assert_eq!(PoseErrors::nominal_only().stencil(), vec![Pose::identity()]);
+}
+
+#[test]
+fn quality_parameters_without_pose_errors_mean_the_nominal_metric() {
+    // Databases written before the robust energy record their quality table without it:
+    // they were labelled at the nominal pose.
+    let old: QualityParams =
+        serde_json::from_str(r#"{"pad_rays_x": 6, "friction": 0.5}"#).expect("parse");
+    assert!(!old.pose_errors.enabled);
+    assert!(QualityParams::default().pose_errors.enabled);
+    let json = serde_json::to_string(&QualityParams::default()).expect("json");
+    let back: QualityParams = serde_json::from_str(&json).expect("parse");
+    assert_eq!(back, QualityParams::default());
 }

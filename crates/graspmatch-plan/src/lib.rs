@@ -11,4 +11,4 @@ pub mod index;
 pub mod planner;
 pub mod scene;
 
-pub use planner::{Plan, PlanError, PlanParams, PlannedGrasp, plan};
+pub use planner::{Plan, PlanError, PlanParams, PlanScore, PlannedGrasp, plan};

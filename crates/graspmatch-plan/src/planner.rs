@@ -52,6 +52,24 @@ pub struct PlanParams {
     pub nms_distance_m: f32,
     /// ...and their orientations differ by less than this, radians.
     pub nms_angle_rad: f32,
+    /// The score candidates are ranked by.
+    pub score: PlanScore,
+    /// Least clearance between the open gripper (fingers, palm) and an observed surface,
+    /// metres: the grid test sees surfaces at cell resolution (3 mm at the paper's size),
+    /// and a grasp that grazes the object within a cell would collide through sensor noise.
+    pub clearance_m: f32,
+}
+
+/// The score [`plan`] ranks candidates by.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PlanScore {
+    /// The graspable feature score (the paper's).
+    #[default]
+    Matching,
+    /// The mean of the graspable feature score and the database-free baseline's
+    /// ([`graspmatch_core::hybrid_score`]), which ranks grasps better on the YCB experiments.
+    Hybrid,
 }
 
 impl Default for PlanParams {
@@ -71,6 +89,8 @@ impl Default for PlanParams {
             min_closing_points: 15,
             nms_distance_m: 0.01,
             nms_angle_rad: 0.35,
+            score: PlanScore::Matching,
+            clearance_m: 0.002,
         }
     }
 }
@@ -82,8 +102,12 @@ pub struct PlannedGrasp {
     pub pose: Pose,
     /// The object cluster it is on (0 = largest).
     pub cluster: usize,
-    /// Its evaluation (score, status, neighbours).
+    /// Its evaluation (graspable feature score, status, neighbours).
     pub evaluation: Evaluation,
+    /// The database-free baseline's score of its grid, in [0, 1].
+    pub baseline: f64,
+    /// The score it was ranked by ([`PlanParams::score`]), in [0, 1].
+    pub score: f64,
 }
 
 /// Where the time went.
@@ -259,7 +283,7 @@ pub fn plan(
     let batch = 256;
     let mut cursor = 0;
     let spec = matcher.database().spec().clone();
-    let body = body_cells(&spec, gripper);
+    let body = body_cells(&spec, gripper, params.clearance_m.max(0.0));
     let mut pyramids: Vec<Pyramid> = Vec::new();
     let mut extraction = Duration::ZERO;
     while cands.len() < params.candidates && cursor < pool.len() {
@@ -335,13 +359,25 @@ pub fn plan(
     }
     let t = Instant::now();
     let evals = matcher.evaluate_many(&pyramids, MatchMode::Pruned)?;
+    let baseline = graspmatch_core::Baseline::new(&spec, gripper);
+    let base: Vec<f64> = pyramids
+        .iter()
+        .map(|p| baseline.score(p.finest()))
+        .collect();
+    let ranked: Vec<f64> = evals
+        .iter()
+        .zip(&base)
+        .map(|(e, &b)| match params.score {
+            PlanScore::Matching => e.score,
+            PlanScore::Hybrid => graspmatch_core::hybrid_score(e.score, b),
+        })
+        .collect();
     timings.matching = t.elapsed();
 
     let mut order: Vec<usize> = (0..cands.len()).collect();
     order.sort_by(|&a, &b| {
-        evals[b]
-            .score
-            .total_cmp(&evals[a].score)
+        ranked[b]
+            .total_cmp(&ranked[a])
             .then(evals[b].neighbours.len().cmp(&evals[a].neighbours.len()))
             .then(a.cmp(&b))
     });
@@ -360,6 +396,8 @@ pub fn plan(
                 pose,
                 cluster: c,
                 evaluation: evals[i].clone(),
+                baseline: base[i],
+                score: ranked[i],
             });
         }
     }
@@ -372,16 +410,22 @@ pub fn plan(
     })
 }
 
-/// The finest cells of the fingers and the palm.
-fn body_cells(spec: &graspmatch_core::GridSpec, gripper: &Gripper) -> Vec<usize> {
+/// The finest cells of the fingers and the palm, each box grown by `clearance_m` on every
+/// side.
+fn body_cells(spec: &graspmatch_core::GridSpec, gripper: &Gripper, clearance_m: f32) -> Vec<usize> {
     let n = spec.finest();
     let b = gripper.boxes();
+    let grow = |a: graspmatch_core::gripper::Aabb| graspmatch_core::gripper::Aabb {
+        min: a.min.map(|v| v - clearance_m),
+        max: a.max.map(|v| v + clearance_m),
+    };
+    let (f0, f1, palm) = (grow(b.fingers[0]), grow(b.fingers[1]), grow(b.palm));
     let mut out = Vec::new();
     for k in 0..n {
         for j in 0..n {
             for i in 0..n {
                 let c = spec.cell_centre(0, [i, j, k]);
-                if b.fingers[0].contains(c) || b.fingers[1].contains(c) || b.palm.contains(c) {
+                if f0.contains(c) || f1.contains(c) || palm.contains(c) {
                     out.push(i + n * (j + n * k));
                 }
             }

@@ -3,13 +3,13 @@
 use std::sync::atomic::AtomicBool;
 
 use glam::Vec3;
-use graspmatch_core::{GridDatabase, GridSpec, Gripper, MatchConfig, Matcher};
+use graspmatch_core::{GridDatabase, GridSpec, Gripper, MatchConfig, Matcher, hybrid_score};
 use graspmatch_geometry::Mesh;
 use graspmatch_geometry::dataset::{DatasetParams, build_object};
-use graspmatch_geometry::quality::{QualityParams, evaluate};
+use graspmatch_geometry::quality::{QualityParams, evaluate_robust};
 use graspmatch_geometry::stable::stable_poses;
 use graspmatch_plan::scene::{clusters, fit_plane};
-use graspmatch_plan::{PlanParams, plan};
+use graspmatch_plan::{PlanParams, PlanScore, plan};
 use graspmatch_sensor::simulate::{NoiseModel, SimScene};
 use graspmatch_sensor::{Intrinsics, Observations, View, look_at};
 
@@ -131,7 +131,8 @@ fn planned_grasps_are_collision_free_and_mostly_good() {
                 .windows(2)
                 .all(|w| w[0].evaluation.score >= w[1].evaluation.score)
         );
-        let q = evaluate(
+        assert!(result.grasps.iter().all(|g| g.score == g.evaluation.score));
+        let q = evaluate_robust(
             sim.scene(),
             &Gripper::pr2(),
             &result.grasps[0].pose,
@@ -147,5 +148,53 @@ fn planned_grasps_are_collision_free_and_mostly_good() {
     assert!(
         2 * good_best > scenes,
         "the best grasp was good in {good_best} of {scenes} scenes"
+    );
+}
+
+#[test]
+fn hybrid_ranking_orders_by_the_mean_of_both_scores() {
+    let spec = GridSpec::zhang2011();
+    let db = database(&spec);
+    let matcher =
+        Matcher::new(db.view(), MatchConfig::relaxed(), &Gripper::pr2()).expect("matcher");
+    let objects = scene(&[0, 1, 2]);
+    let sim = SimScene::new(&objects, Some(0.0)).expect("sim");
+    let cam = look_at(Vec3::new(0.6, -0.2, 0.5), Vec3::new(0.0, 0.0, 0.04));
+    let img = sim.render(&Intrinsics::vga(), &cam, &NoiseModel::kinect(), 0);
+    let obs = Observations::new(vec![View::Depth {
+        image: img,
+        world_from_camera: cam,
+    }])
+    .expect("obs");
+    let base = PlanParams {
+        candidates: 120,
+        top_k: 8,
+        ..PlanParams::default()
+    };
+    let hybrid = plan(
+        &obs,
+        &matcher,
+        &Gripper::pr2(),
+        &PlanParams {
+            score: PlanScore::Hybrid,
+            ..base.clone()
+        },
+    )
+    .expect("plan");
+    assert!(!hybrid.grasps.is_empty());
+    for g in &hybrid.grasps {
+        assert_eq!(g.score, hybrid_score(g.evaluation.score, g.baseline));
+        assert!((0.0..=1.0).contains(&g.baseline));
+        assert!(!sim.scene().gripper_collides(&Gripper::pr2(), &g.pose));
+    }
+    assert!(hybrid.grasps.windows(2).all(|w| w[0].score >= w[1].score));
+    // The same candidates are scored either way; only the order differs.
+    let matching = plan(&obs, &matcher, &Gripper::pr2(), &base).expect("plan");
+    assert_eq!(matching.scored, hybrid.scored);
+    let best_hybrid = hybrid.grasps[0].score;
+    assert!(
+        matching.grasps.iter().all(|g| g.score <= 1.0
+            && hybrid_score(g.evaluation.score, g.baseline) <= best_hybrid + 1e-12),
+        "a grasp ranked by matching has a higher hybrid score than the hybrid ranking's best"
     );
 }

@@ -613,6 +613,10 @@ pub struct PlanArgs {
     #[arg(long)]
     pub explain_png: Option<PathBuf>,
     /// Seed of the candidate sampling.
+    /// The score grasps are ranked by and written with: the graspable feature score
+    /// (`matching`, the paper's) or its mean with the database-free baseline's (`hybrid`).
+    #[arg(long, value_enum, default_value = "matching")]
+    pub score: ScoreArg,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Sensor input.

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, bail};
 use graspmatch_db::Database;
-use graspmatch_plan::{PlanParams, plan};
+use graspmatch_plan::{PlanParams, PlanScore, plan};
 use graspmatch_render::{RenderOptions, render_grid, side_by_side, write_png};
 use graspmatch_sensor::PoseJson;
 
@@ -37,6 +37,10 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
         seed: args.seed,
         region,
         cluster: args.cluster,
+        score: match args.score {
+            crate::cli::ScoreArg::Matching => PlanScore::Matching,
+            crate::cli::ScoreArg::Hybrid => PlanScore::Hybrid,
+        },
         ..PlanParams::default()
     };
     let result = plan(&obs, &matcher, &gripper, &params)?;
@@ -62,7 +66,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
                     id: format!("p{i}"),
                     position: p.position,
                     orientation: p.orientation,
-                    score: Some(g.evaluation.score),
+                    score: Some(g.score),
                 }
             })
             .collect(),
@@ -98,9 +102,11 @@ fn explain(
 ) -> anyhow::Result<()> {
     let e = &g.evaluation;
     eprintln!(
-        "grasp {id}: score {:.3} ({:?}), {:.0}% of cells known, {} neighbours",
+        "grasp {id}: score {:.3}: graspable feature score {:.3} ({:?}), baseline {:.3}, {:.0}% of cells known, {} neighbours",
+        g.score,
         e.score,
         e.status,
+        g.baseline,
         100.0 * e.known_fraction,
         e.neighbours.len()
     );
