@@ -350,8 +350,14 @@ pub struct SizePoint {
     pub db_grids: usize,
     /// Matching mode.
     pub mode: MatchMode,
-    /// ROC AUC of the leave-one-object-out ideal queries.
+    /// What was left out of the sub-database for each query.
+    pub protocol: Protocol,
+    /// ROC AUC of the ideal queries.
     pub roc_auc: Option<f64>,
+    /// Share of bad grasps scoring at least 0.9 (the paper's operating point).
+    pub fp_at_0_9: f64,
+    /// Share of good grasps scoring below 0.9.
+    pub fn_at_0_9: f64,
     /// Share of queries with no match.
     pub no_match_fraction: f64,
     /// Queries per second, all threads.
@@ -387,14 +393,16 @@ pub fn subset(
 }
 
 /// Accuracy and speed as the database grows: for each size, a sub-database (same share of
-/// every object), and `queries` ideal leave-one-object-out queries drawn once from the full
-/// database, matched pruned and exhaustive.
+/// every object), and `queries` ideal queries drawn once from the full database, matched
+/// pruned and exhaustive under each protocol of `protocols` (leaving the grasp itself out
+/// of the sub-database when it is there, or its whole object).
 pub fn db_size(
     db: &Database,
     config: &graspmatch_core::MatchConfig,
     sizes: &[usize],
     queries: usize,
     seed: u64,
+    protocols: &[Protocol],
 ) -> Result<Vec<SizePoint>, ExperimentError> {
     let view = db.view()?;
     let spec = view.spec().clone();
@@ -420,7 +428,7 @@ pub fn db_size(
         if size > db.len() {
             continue;
         }
-        let (grids, _, objects) = subset(db, size, seed)?;
+        let (grids, taken, objects) = subset(db, size, seed)?;
         // The sub-database's range of each object.
         let mut ranges: Vec<Range<u32>> = vec![0..0; db.metadata().sources.len()];
         for (i, &o) in objects.iter().enumerate() {
@@ -432,33 +440,54 @@ pub fn db_size(
             }
         }
         let m = Matcher::new(grids.view(), config.clone(), &db.metadata().gripper)?;
-        for mode in [MatchMode::Pruned, MatchMode::Exhaustive] {
-            let t = std::time::Instant::now();
-            let evals: Vec<(f64, Status)> = qs
-                .par_iter()
-                .map(|(q, o, _, _)| {
-                    m.evaluate_excluding(q, mode, ranges[*o as usize].clone())
-                        .map(|e| (e.score, e.status))
-                })
-                .collect::<Result<_, _>>()?;
-            let secs = t.elapsed().as_secs_f64();
-            let scored: Vec<Scored> = evals
+        for &protocol in protocols {
+            // What each query leaves out of this sub-database.
+            let excluded: Vec<Range<u32>> = qs
                 .iter()
-                .zip(&qs)
-                .map(|(&(score, _), (_, _, good, quality))| Scored {
-                    score,
-                    good: *good,
-                    quality: *quality,
+                .zip(&picks)
+                .map(|((_, o, _, _), &e)| match protocol {
+                    Protocol::LeaveOneObjectOut => ranges[*o as usize].clone(),
+                    // `taken` is sorted: objects in order, entries sorted within each.
+                    Protocol::LeaveOneGraspOut => match taken.binary_search(&(e as u32)) {
+                        Ok(i) => i as u32..i as u32 + 1,
+                        Err(_) => 0..0,
+                    },
                 })
                 .collect();
-            out.push(SizePoint {
-                db_grids: grids.len(),
-                mode,
-                roc_auc: crate::metrics::roc_auc(&scored),
-                no_match_fraction: evals.iter().filter(|e| e.1 == Status::NoMatch).count() as f64
-                    / evals.len().max(1) as f64,
-                queries_per_s: qs.len() as f64 / secs.max(1e-9),
-            });
+            for mode in [MatchMode::Pruned, MatchMode::Exhaustive] {
+                let t = std::time::Instant::now();
+                let evals: Vec<(f64, Status)> = qs
+                    .par_iter()
+                    .zip(excluded.par_iter())
+                    .map(|((q, _, _, _), ex)| {
+                        m.evaluate_excluding(q, mode, ex.clone())
+                            .map(|e| (e.score, e.status))
+                    })
+                    .collect::<Result<_, _>>()?;
+                let secs = t.elapsed().as_secs_f64();
+                let scored: Vec<Scored> = evals
+                    .iter()
+                    .zip(&qs)
+                    .map(|(&(score, _), (_, _, good, quality))| Scored {
+                        score,
+                        good: *good,
+                        quality: *quality,
+                    })
+                    .collect();
+                let at = crate::metrics::at_threshold(&scored, 0.9);
+                out.push(SizePoint {
+                    db_grids: grids.len(),
+                    mode,
+                    protocol,
+                    roc_auc: crate::metrics::roc_auc(&scored),
+                    fp_at_0_9: at.false_positive_rate,
+                    fn_at_0_9: at.false_negative_rate,
+                    no_match_fraction: evals.iter().filter(|e| e.1 == Status::NoMatch).count()
+                        as f64
+                        / evals.len().max(1) as f64,
+                    queries_per_s: qs.len() as f64 / secs.max(1e-9),
+                });
+            }
         }
     }
     Ok(out)

@@ -542,9 +542,13 @@ pub struct DbSizeArgs {
     /// Database sizes (those above the database's size are skipped).
     #[arg(long, value_delimiter = ',', default_values_t = vec![1000usize, 3000, 10000, 30000, 100000])]
     pub sizes: Vec<usize>,
-    /// Ideal leave-one-object-out queries per size.
+    /// Ideal queries per size.
     #[arg(long, default_value_t = 400)]
     pub queries: usize,
+    /// What each query leaves out of the sub-database: the grasp itself (the paper's
+    /// protocol), its whole object, or both.
+    #[arg(long, value_enum, default_value = "both")]
+    pub protocol: ProtocolArg,
     /// Seed of the sub-databases and queries.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,

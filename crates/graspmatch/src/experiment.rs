@@ -289,28 +289,59 @@ fn db_size(a: &DbSizeArgs) -> anyhow::Result<()> {
         sizes.push(db.len());
     }
     sizes.sort_unstable();
-    let points = experiments::db_size(&db, &config, &sizes, a.queries, a.seed)?;
-    let series =
-        |m: MatchMode, f: &dyn Fn(&experiments::SizePoint) -> Option<f64>| -> Vec<(f64, f64)> {
-            points
-                .iter()
-                .filter(|p| p.mode == m)
-                .filter_map(|p| f(p).map(|y| (p.db_grids as f64, y)))
-                .collect()
-        };
+    let protocols: Vec<Protocol> = [Protocol::LeaveOneGraspOut, Protocol::LeaveOneObjectOut]
+        .into_iter()
+        .filter(|&p| match a.protocol {
+            ProtocolArg::Both => true,
+            ProtocolArg::Grasp => p == Protocol::LeaveOneGraspOut,
+            ProtocolArg::Object => p == Protocol::LeaveOneObjectOut,
+        })
+        .collect();
+    let points = experiments::db_size(&db, &config, &sizes, a.queries, a.seed, &protocols)?;
+    let short = |p: Protocol| match p {
+        Protocol::LeaveOneGraspOut => "grasp out",
+        Protocol::LeaveOneObjectOut => "object out",
+    };
+    let series = |m: MatchMode,
+                  pr: Protocol,
+                  f: &dyn Fn(&experiments::SizePoint) -> Option<f64>|
+     -> Vec<(f64, f64)> {
+        points
+            .iter()
+            .filter(|p| p.mode == m && p.protocol == pr)
+            .filter_map(|p| f(p).map(|y| (p.db_grids as f64, y)))
+            .collect()
+    };
+    let mut accuracy = Vec::new();
+    let mut speed = Vec::new();
+    for &pr in &protocols {
+        for (m, name) in [
+            (MatchMode::Pruned, "pruned"),
+            (MatchMode::Exhaustive, "exhaustive"),
+        ] {
+            accuracy.push((
+                format!("{name}, {}", short(pr)),
+                series(m, pr, &|p| p.roc_auc),
+            ));
+        }
+    }
+    // Speed does not depend on the protocol: the first one's.
+    for (m, name) in [
+        (MatchMode::Pruned, "pruned"),
+        (MatchMode::Exhaustive, "exhaustive"),
+    ] {
+        speed.push((
+            name.to_string(),
+            series(m, protocols[0], &|p| Some(p.queries_per_s)),
+        ));
+    }
     write_lines(
         &a.out_dir.join("db-size-accuracy"),
-        "accuracy against database size (ideal grids, leave one object out)",
+        "accuracy against database size (ideal grids)",
         "database grids",
         "ROC AUC",
         true,
-        &[
-            ("pruned".into(), series(MatchMode::Pruned, &|p| p.roc_auc)),
-            (
-                "exhaustive".into(),
-                series(MatchMode::Exhaustive, &|p| p.roc_auc),
-            ),
-        ],
+        &accuracy,
     )?;
     write_lines(
         &a.out_dir.join("db-size-speed"),
@@ -318,26 +349,20 @@ fn db_size(a: &DbSizeArgs) -> anyhow::Result<()> {
         "database grids",
         "queries per second",
         true,
-        &[
-            (
-                "pruned".into(),
-                series(MatchMode::Pruned, &|p| Some(p.queries_per_s)),
-            ),
-            (
-                "exhaustive".into(),
-                series(MatchMode::Exhaustive, &|p| Some(p.queries_per_s)),
-            ),
-        ],
+        &speed,
     )?;
     let mut md = String::from(
-        "| database grids | mode | ROC AUC | no match | queries/s |\n|---|---|---|---|---|\n",
+        "| database grids | protocol | mode | ROC AUC | FP@0.9 | FN@0.9 | no match | queries/s |\n|---|---|---|---|---|---|---|---|\n",
     );
     for p in &points {
         md.push_str(&format!(
-            "| {} | {:?} | {} | {:.1} % | {:.0} |\n",
+            "| {} | {} | {:?} | {} | {:.1} % | {:.1} % | {:.1} % | {:.0} |\n",
             p.db_grids,
+            short(p.protocol),
             p.mode,
             p.roc_auc.map_or("n/a".into(), |x| format!("{x:.3}")),
+            100.0 * p.fp_at_0_9,
+            100.0 * p.fn_at_0_9,
             100.0 * p.no_match_fraction,
             p.queries_per_s
         ));

@@ -457,3 +457,92 @@ fn physics_labels_end_to_end() {
         "{err}"
     );
 }
+
+#[test]
+fn db_size_reports_both_protocols_and_agrees_with_the_ideal_experiment() {
+    let objs = objects("dbsize");
+    let d = dir("dbsize");
+    let db = d.join("db.gmdb");
+    let o = build(&objs, &db, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let info = String::from_utf8_lossy(&graspmatch(&["db", "info", s(&db)]).stdout).into_owned();
+    let o = graspmatch(&[
+        "experiment",
+        "ideal",
+        "--db",
+        s(&db),
+        "--protocol",
+        "grasp",
+        "--mode",
+        "exhaustive",
+        "--preset",
+        "relaxed",
+        "--out-dir",
+        s(&d.join("ideal")),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let ideal: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(
+            std::fs::read_dir(d.join("ideal"))
+                .expect("dir")
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .find(|p| p.extension().is_some_and(|x| x == "json"))
+                .expect("a json report"),
+        )
+        .expect("read"),
+    )
+    .expect("json");
+    let grids = ideal[0]["records"].as_array().expect("records").len();
+    assert!(grids > 20, "{info}");
+    let o = graspmatch(&[
+        "experiment",
+        "db-size",
+        "--db",
+        s(&db),
+        "--sizes",
+        "20",
+        "--queries",
+        "100000",
+        "--preset",
+        "relaxed",
+        "--out-dir",
+        s(&d.join("size")),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        md.contains("grasp out") && md.contains("object out"),
+        "{md}"
+    );
+    let points: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("size/db-size.json")).expect("read"))
+            .expect("json");
+    let points = points.as_array().expect("points");
+    // Two sizes (20 and the whole database), two protocols, two modes.
+    assert_eq!(points.len(), 8, "{md}");
+    // At the full size every grasp is a query and the sub-database is the database: the
+    // exhaustive leave-one-grasp-out figures are the ideal experiment's, exactly.
+    let full = points
+        .iter()
+        .find(|p| {
+            p["db_grids"].as_u64() == Some(grids as u64)
+                && p["mode"] == "exhaustive"
+                && p["protocol"] == "leave_one_grasp_out"
+        })
+        .expect("the full-size point");
+    let want = ideal[0]["groups"][0]["summary"]["roc_auc"]
+        .as_f64()
+        .expect("auc");
+    let got = full["roc_auc"].as_f64().expect("auc");
+    assert!((got - want).abs() < 1e-12, "db-size {got}, ideal {want}");
+    // Leaving whole objects out of a two-object database is harder than one grasp.
+    let object_out = points
+        .iter()
+        .find(|p| {
+            p["db_grids"].as_u64() == Some(grids as u64)
+                && p["mode"] == "exhaustive"
+                && p["protocol"] == "leave_one_object_out"
+        })
+        .expect("object-out point");
+    assert_ne!(object_out["roc_auc"], full["roc_auc"]);
+}
