@@ -88,6 +88,42 @@ pub struct MatchConfig {
     pub rank_by: RankBy,
     /// Score given when the query is all unknown or nothing is within the limits.
     pub fallback_score: f64,
+    /// Which symmetric copies of the query are matched too, each entry at the nearest of
+    /// its distances to them. Off in the paper's preset.
+    pub symmetry: Symmetry,
+}
+
+/// Symmetric copies of a query that match the same database grasps.
+///
+/// A parallel-jaw grasp has two frames, a half turn about the approach axis apart (the
+/// fingers swapped); the database holds each grasp in one of them. Mirroring a grasp
+/// across the plane of its closing and approach axes, or across the plane of its approach
+/// and pad axes, gives the mirror-image grasp of the mirror-image object, which the quality
+/// metric and rigid-body physics judge the same. Matching the copies multiplies the
+/// neighbours that can vote by 2 or 4, at as many times the matching cost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Symmetry {
+    /// The query as given (the paper).
+    #[default]
+    None,
+    /// The query and its half turn about the approach axis (2 matches).
+    HalfTurn,
+    /// The query, its half turn and its two mirror images (4 matches).
+    HalfTurnAndMirrors,
+}
+
+impl Symmetry {
+    /// The `(flip_y, flip_z)` of each copy matched, the query itself first.
+    pub fn flips(self) -> &'static [(bool, bool)] {
+        match self {
+            Symmetry::None => &[(false, false)],
+            Symmetry::HalfTurn => &[(false, false), (true, true)],
+            Symmetry::HalfTurnAndMirrors => {
+                &[(false, false), (true, true), (true, false), (false, true)]
+            }
+        }
+    }
 }
 
 impl Default for MatchConfig {
@@ -121,6 +157,7 @@ impl MatchConfig {
             limit_applies_to: LimitTarget::LevelDistance,
             rank_by: RankBy::RunningDistance,
             fallback_score: 0.5,
+            symmetry: Symmetry::None,
         }
     }
 
@@ -147,19 +184,36 @@ impl MatchConfig {
         c
     }
 
-    /// The preset named `name` (`zhang2011`, `zhang2011-20cm`, `relaxed`).
+    /// [`relaxed`](Self::relaxed), matching each query's half turn and two mirror images
+    /// too ([`Symmetry::HalfTurnAndMirrors`]): the most accurate setting measured on the YCB
+    /// experiments (README), at four times the matching cost.
+    pub fn relaxed_symmetric() -> Self {
+        Self {
+            symmetry: Symmetry::HalfTurnAndMirrors,
+            ..Self::relaxed()
+        }
+    }
+
+    /// The preset named `name` (`zhang2011`, `zhang2011-20cm`, `relaxed`,
+    /// `relaxed-symmetric`).
     pub fn preset(name: &str) -> Option<Self> {
         match name {
             "zhang2011" => Some(Self::zhang2011()),
             "zhang2011-20cm" => Some(Self::zhang2011_20cm()),
             "relaxed" => Some(Self::relaxed()),
+            "relaxed-symmetric" => Some(Self::relaxed_symmetric()),
             _ => None,
         }
     }
 
     /// Names of the presets.
     pub fn preset_names() -> &'static [&'static str] {
-        &["zhang2011", "zhang2011-20cm", "relaxed"]
+        &[
+            "zhang2011",
+            "zhang2011-20cm",
+            "relaxed",
+            "relaxed-symmetric",
+        ]
     }
 
     /// Checks every value and sorts the levels finest first.

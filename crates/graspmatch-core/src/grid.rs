@@ -175,6 +175,34 @@ impl TriGrid {
         self.words.iter().all(|&w| w == 0)
     }
 
+    /// The grid mirrored across the gripper's xz plane (`flip_y`: `j -> n-1-j`) and/or its
+    /// xy plane (`flip_z`: `k -> n-1-k`): cell `(i, j, k)` of the result is cell
+    /// `(i, j', k')` of `self`. Both flips together are the half turn about the approach
+    /// axis x, which maps a parallel-jaw grasp onto itself with the fingers swapped; one
+    /// flip alone is the mirror image of the grasp.
+    pub fn flipped(&self, flip_y: bool, flip_z: bool) -> TriGrid {
+        let n = self.n;
+        let w = words_for(n);
+        let mut out = TriGrid::unknown(n);
+        for offset in [0, w] {
+            for (wi, &word) in self.words[offset..offset + w].iter().enumerate() {
+                let mut bits = word;
+                while bits != 0 {
+                    let idx = wi * 64 + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    let i = idx % n;
+                    let j = (idx / n) % n;
+                    let k = idx / (n * n);
+                    let j = if flip_y { n - 1 - j } else { j };
+                    let k = if flip_z { n - 1 - k } else { k };
+                    let t = i + n * (j + n * k);
+                    out.words[offset + t / 64] |= 1 << (t % 64);
+                }
+            }
+        }
+        out
+    }
+
     /// Merges `other` into `self` by the multi-view fusion rule: occupied in either wins;
     /// otherwise empty in either is empty; otherwise unknown.
     pub fn fuse(&mut self, other: &TriGrid) -> Result<(), CoreError> {

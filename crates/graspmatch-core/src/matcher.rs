@@ -161,6 +161,18 @@ fn loosen(bound: f64) -> f64 {
     }
 }
 
+/// The union of two pools, each entry at its smaller distance, nearest first (ties by
+/// entry), cut to `k`.
+fn merge_pools(a: Vec<(u32, f64)>, b: Vec<(u32, f64)>, k: usize) -> Vec<(u32, f64)> {
+    let mut all = a;
+    all.extend(b);
+    all.sort_by(|x, y| x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)));
+    all.dedup_by_key(|x| x.0);
+    all.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)));
+    all.truncate(k);
+    all
+}
+
 /// Matches query pyramids against a database.
 #[derive(Debug, Clone)]
 pub struct Matcher<'a> {
@@ -292,12 +304,16 @@ impl<'a> Matcher<'a> {
         if q.levels().iter().all(|g| g.is_all_unknown()) {
             return Ok(fallback(Status::AllUnknown));
         }
-        let pool = match mode {
-            MatchMode::Pruned => self.pruned_pool_excluding(q, excluded),
+        let pool_of = |q: &Pyramid| match mode {
+            MatchMode::Pruned => self.pruned_pool_excluding(q, excluded.clone()),
             MatchMode::Exhaustive => {
-                self.exhaustive_pool_excluding(q, self.config.neighbours(), excluded)
+                self.exhaustive_pool_excluding(q, self.config.neighbours(), excluded.clone())
             }
         };
+        let mut pool = pool_of(q);
+        for &(fy, fz) in &self.config.symmetry.flips()[1..] {
+            pool = merge_pools(pool, pool_of(&q.flipped(fy, fz)), self.config.neighbours());
+        }
         if pool.is_empty() {
             return Ok(fallback(Status::NoMatch));
         }

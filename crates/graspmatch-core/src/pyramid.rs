@@ -60,6 +60,18 @@ impl Pyramid {
         Ok(Self { levels })
     }
 
+    /// Every level flipped as [`TriGrid::flipped`]: with both flips, the same grasp in its
+    /// other frame; with one, its mirror image.
+    pub fn flipped(&self, flip_y: bool, flip_z: bool) -> Pyramid {
+        Pyramid {
+            levels: self
+                .levels
+                .iter()
+                .map(|g| g.flipped(flip_y, flip_z))
+                .collect(),
+        }
+    }
+
     /// True when the pyramid has the levels of `spec` (same count, same cells a side).
     pub fn fits(&self, spec: &GridSpec) -> bool {
         fits(&self.levels, spec)

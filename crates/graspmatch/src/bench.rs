@@ -508,6 +508,7 @@ pub fn run_plan(args: crate::cli::BenchPlanArgs) -> anyhow::Result<()> {
     for (name, config) in [
         ("zhang2011", MatchConfig::zhang2011()),
         ("relaxed", MatchConfig::relaxed()),
+        ("relaxed-symmetric", MatchConfig::relaxed_symmetric()),
     ] {
         let matcher = Matcher::new(db_view.clone(), config, &gripper)?;
         let t = Instant::now();

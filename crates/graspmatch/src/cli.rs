@@ -352,8 +352,9 @@ pub struct ScanArgs {
 /// Where matching parameters come from.
 #[derive(Debug, Args, Clone)]
 pub struct ParamsSource {
-    /// A preset: zhang2011 (the paper's, the default), zhang2011-20cm, or relaxed (8× looser
-    /// limits, a pool of 20: see README).
+    /// A preset: zhang2011 (the paper's, the default), zhang2011-20cm, relaxed (8× looser
+    /// limits, a pool of 20), or relaxed-symmetric (relaxed, also matching each query's half
+    /// turn and mirror images: the most accurate, 4× the matching cost; see README).
     #[arg(long, conflicts_with = "params")]
     pub preset: Option<String>,
     /// A TOML file of matching parameters; unset fields keep the zhang2011 values.

@@ -476,7 +476,7 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
     let db = Database::open(&db_path)?;
     let meshes = meshes_for(&db, std::slice::from_ref(&objects), 1.0)?;
     let mut reports = Vec::new();
-    for preset in ["zhang2011", "relaxed"] {
+    for preset in ["zhang2011", "relaxed-symmetric"] {
         let source = crate::cli::ParamsSource {
             preset: Some(preset.into()),
             params: None,

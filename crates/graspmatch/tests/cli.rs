@@ -121,7 +121,7 @@ fn bench_plan_json_prints_stage_times() {
         .lines()
         .map(|l| serde_json::from_str(l).expect("JSON line"))
         .collect();
-    assert_eq!(lines.len(), 2);
+    assert_eq!(lines.len(), 3, "zhang2011, relaxed, relaxed-symmetric");
     for v in lines {
         for key in [
             "ms_segmentation",

@@ -426,6 +426,55 @@ fn plan_returns_grasps_that_evaluate_scores_the_same() {
             "{g} vs {e}"
         );
     }
+    // Ranked by the hybrid score (and with the symmetric preset): evaluate with the same
+    // score and parameters gives the same numbers again.
+    let hybrid_out = scan.join("planned-hybrid.json");
+    let common = [
+        "--db",
+        s(&db),
+        "--preset",
+        "relaxed-symmetric",
+        "--score",
+        "hybrid",
+        "--depth",
+        &depth,
+        "--intrinsics",
+        &intr,
+        "--camera-pose",
+        &cam,
+    ];
+    let mut args = vec![
+        "plan",
+        "--top",
+        "5",
+        "--candidates",
+        "120",
+        "--out",
+        s(&hybrid_out),
+    ];
+    args.extend(common);
+    ok(&graspmatch(&args));
+    let planned: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&hybrid_out).expect("read")).expect("json");
+    let grasps = planned["grasps"].as_array().expect("grasps");
+    assert!(!grasps.is_empty());
+    let mut args = vec!["evaluate", "--grasps", s(&hybrid_out)];
+    args.extend(common);
+    let ev: serde_json::Value = serde_json::from_str(&ok(&graspmatch(&args))).expect("json");
+    let ev = ev["scores"].as_array().expect("scores");
+    let mut last = f64::INFINITY;
+    for (g, e) in grasps.iter().zip(ev) {
+        let score = g["score"].as_f64().expect("s");
+        assert!(score <= last, "not sorted");
+        last = score;
+        assert!(
+            (score - e["score"].as_f64().expect("s")).abs() < 1e-9,
+            "{g} vs {e}"
+        );
+        // The hybrid is the mean of the two scores evaluate reports.
+        let b = e["baseline"].as_f64().expect("baseline");
+        assert!(score >= 0.5 * b - 1e-12 && score <= 0.5 * b + 0.5 + 1e-12);
+    }
     // A region with nothing in it.
     let o = graspmatch(&[
         "plan",

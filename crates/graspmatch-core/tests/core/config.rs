@@ -68,4 +68,16 @@ fn presets() {
     assert!((spec.cell_size_m(0) - 0.005).abs() < 1e-6);
     assert!((spec.cell_size_m(3) - 0.040).abs() < 1e-6);
     assert!(MatchConfig::preset("nope").is_none());
+    let sym = MatchConfig::preset("relaxed-symmetric").expect("preset");
+    assert_eq!(sym.symmetry.flips().len(), 4);
+    assert_eq!(
+        MatchConfig {
+            symmetry: graspmatch_core::Symmetry::None,
+            ..sym
+        },
+        MatchConfig::relaxed()
+    );
+    // Parameter files without the field mean no symmetric copies (the paper's matching).
+    let old: MatchConfig = toml::from_str("fallback_score = 0.5").expect("parse");
+    assert_eq!(old.symmetry, graspmatch_core::Symmetry::None);
 }

@@ -185,3 +185,86 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn flips_equal_the_cellwise_reference(n in 1usize..20, k in kind(), seed: u64, fy: bool, fz: bool) {
+        let g = grid(n, k, seed);
+        let want = TriGrid::from_fn(n, |i, j, kk| {
+            g.get(i, if fy { n - 1 - j } else { j }, if fz { n - 1 - kk } else { kk })
+        });
+        let got = g.flipped(fy, fz);
+        prop_assert_eq!(&got, &want);
+        prop_assert_eq!(got.flipped(fy, fz), g.clone());
+        prop_assert_eq!(got.count_occupied(), g.count_occupied());
+        prop_assert_eq!(got.count_empty(), g.count_empty());
+    }
+
+    /// With symmetric copies, every entry stands at the nearest of its distances to the
+    /// copies: exhaustively, the k nearest by that distance (the plain reference over all
+    /// entries); pruned, the union of each copy's pruned pool.
+    #[test]
+    fn symmetric_matching_equals_the_reference(
+        entries in prop::collection::vec((kind(), any::<u64>(), any::<bool>()), 1..30),
+        qk in kind(), qs: u64, k in 1usize..12, half_turn_only: bool,
+    ) {
+        let mut config = small_config([k, 20, 25, 30], [800.0, 200.0, 100.0, 40.0], false, false);
+        config.symmetry = if half_turn_only {
+            graspmatch_core::Symmetry::HalfTurn
+        } else {
+            graspmatch_core::Symmetry::HalfTurnAndMirrors
+        };
+        let db = small_setup(&entries, &config);
+        let view = db.view();
+        let m = Matcher::new(view.clone(), config.clone(), &Gripper::pr2()).expect("matcher");
+        let spec = config.spec().expect("spec");
+        let q = Pyramid::from_finest(&spec, grid(12, qk, qs)).expect("shape");
+        let copies: Vec<Vec<TriGrid>> = config
+            .symmetry
+            .flips()
+            .iter()
+            .map(|&(fy, fz)| q.levels().iter().map(|g| g.flipped(fy, fz)).collect())
+            .collect();
+        let mut want: Vec<(u32, f64)> = (0..view.len())
+            .map(|e| {
+                let d = copies
+                    .iter()
+                    .map(|c| reference::total_distance(&config, m.mask(), &view, c, e))
+                    .fold(f64::INFINITY, f64::min);
+                (e as u32, d)
+            })
+            .collect();
+        want.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        want.truncate(k);
+        let e = m.evaluate_with(&q, MatchMode::Exhaustive).expect("eval");
+        if !q.finest().is_all_unknown() {
+            let got: Vec<(u32, f64)> = e.neighbours.iter().map(|n| (n.entry, n.distance)).collect();
+            prop_assert_eq!(got.len(), want.len());
+            for (g, w) in got.iter().zip(&want) {
+                prop_assert_eq!(g.0, w.0);
+                prop_assert!((g.1 - w.1).abs() < 1e-9);
+            }
+            // Pruned: the union of the copies' pools, each entry at its nearest.
+            let mut union: Vec<(u32, f64)> = Vec::new();
+            for c in &copies {
+                for (entry, d) in reference::pruned(&config, m.mask(), &view, c) {
+                    match union.iter_mut().find(|u| u.0 == entry) {
+                        Some(u) => u.1 = u.1.min(d),
+                        None => union.push((entry, d)),
+                    }
+                }
+            }
+            union.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+            union.truncate(k);
+            let e = m.evaluate_with(&q, MatchMode::Pruned).expect("eval");
+            let got: Vec<(u32, f64)> = e.neighbours.iter().map(|n| (n.entry, n.distance)).collect();
+            prop_assert_eq!(got.len(), union.len());
+            for (g, w) in got.iter().zip(&union) {
+                prop_assert_eq!(g.0, w.0);
+                prop_assert!((g.1 - w.1).abs() < 1e-9);
+            }
+        }
+    }
+}
