@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Rebuilds the YCB database at the paper's size, with physics-checked labels beside the
 # metric's, and reruns every experiment, writing the reports and plots that README.md shows
-# into docs/results/. Takes about 25 minutes on the project's 2-core machine (the physics
+# into docs/results/. Takes about 35 minutes on the project's 2-core machine (the physics
 # trials are 13 of them).
 #   scripts/reproduce-experiments.sh [MESH_FOLDER]   (default: ../shared/data/ycb)
 set -euo pipefail
@@ -12,19 +12,23 @@ BIN=target/release/graspmatch
 cargo build --release --quiet
 mkdir -p "$OUT" target/experiments
 DB=target/experiments/ycb-paper.gmdb
-$BIN build-db --objects "$YCB" --out "$DB" --good 150 --bad 170 --colliding 20 --max-candidates 8000 \
-  --labels both | tail -3
+# REUSE_DB=1 keeps an existing database (built by this script from the same code).
+if [[ "${REUSE_DB:-0}" != 1 || ! -f "$DB" ]]; then
+  $BIN build-db --objects "$YCB" --out "$DB" --good 150 --bad 170 --colliding 20 --max-candidates 8000 \
+    --labels both | tail -3
+fi
 $BIN experiment labels --db "$DB" --out-dir "$OUT/labels"
 # Matching judged against (and voting with) the physics labels instead of the metric's.
-$BIN experiment ideal --db "$DB" --preset relaxed --match-labels physics --out-dir "$OUT/physics"
-$BIN experiment single-view --db "$DB" --objects "$YCB" --preset relaxed --match-labels physics \
+$BIN experiment ideal --db "$DB" --preset relaxed-symmetric --match-labels physics --out-dir "$OUT/physics"
+$BIN experiment single-view --db "$DB" --objects "$YCB" --preset relaxed-symmetric --match-labels physics \
   --out-dir "$OUT/physics"
-for preset in zhang2011 relaxed; do
+for preset in zhang2011 relaxed relaxed-symmetric; do
   $BIN experiment ideal --db "$DB" --preset "$preset" --out-dir "$OUT/$preset"
   $BIN experiment single-view --db "$DB" --objects "$YCB" --preset "$preset" --out-dir "$OUT/$preset"
-  $BIN experiment pruning --db "$DB" --preset "$preset" --stride 10 --out-dir "$OUT/$preset"
 done
-$BIN experiment db-size --db "$DB" --sizes 1000,3000,10000 --out-dir "$OUT/relaxed" --preset relaxed
-$BIN experiment db-size --db "$DB" --sizes 1000,3000,10000 --out-dir "$OUT/zhang2011" --preset zhang2011
+for preset in zhang2011 relaxed; do
+  $BIN experiment pruning --db "$DB" --preset "$preset" --stride 10 --out-dir "$OUT/$preset"
+  $BIN experiment db-size --db "$DB" --sizes 1000,3000,10000 --out-dir "$OUT/$preset" --preset "$preset"
+done
 # The records and the SVG scatter plots are large; the summaries and PNGs are what is kept.
 find "$OUT" \( -name 'ideal.json' -o -name 'single-view.json' -o -name '*.svg' \) -delete
