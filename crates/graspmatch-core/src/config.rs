@@ -185,13 +185,18 @@ impl MatchConfig {
     }
 
     /// [`relaxed`](Self::relaxed), matching each query's half turn and two mirror images
-    /// too ([`Symmetry::HalfTurnAndMirrors`]): the most accurate setting measured on the YCB
-    /// experiments (README), at four times the matching cost.
+    /// too ([`Symmetry::HalfTurnAndMirrors`]), with twice the keep counts at the coarse
+    /// levels (which the four copies share): the most accurate setting measured on the YCB
+    /// experiments (README), at about twice the matching cost of `relaxed`.
     pub fn relaxed_symmetric() -> Self {
-        Self {
+        let mut c = Self {
             symmetry: Symmetry::HalfTurnAndMirrors,
             ..Self::relaxed()
+        };
+        for l in &mut c.levels[1..] {
+            l.keep *= 2;
         }
+        c
     }
 
     /// The preset named `name` (`zhang2011`, `zhang2011-20cm`, `relaxed`,

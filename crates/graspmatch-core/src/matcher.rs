@@ -82,6 +82,8 @@ pub struct Evaluation {
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
     entry: u32,
+    /// Which copy of the query (0: the query itself; see `MatchConfig::symmetry`).
+    copy: u8,
     running: f64,
 }
 
@@ -108,6 +110,7 @@ impl Ord for Ranked {
         self.key
             .total_cmp(&other.key)
             .then(self.cand.entry.cmp(&other.cand.entry))
+            .then(self.cand.copy.cmp(&other.cand.copy))
     }
 }
 
@@ -304,16 +307,19 @@ impl<'a> Matcher<'a> {
         if q.levels().iter().all(|g| g.is_all_unknown()) {
             return Ok(fallback(Status::AllUnknown));
         }
-        let pool_of = |q: &Pyramid| match mode {
-            MatchMode::Pruned => self.pruned_pool_excluding(q, excluded.clone()),
+        let pool = match mode {
+            MatchMode::Pruned => self.pruned_pool_excluding(q, excluded),
             MatchMode::Exhaustive => {
-                self.exhaustive_pool_excluding(q, self.config.neighbours(), excluded.clone())
+                let k = self.config.neighbours();
+                let mut pool = self.exhaustive_pool_excluding(q, k, excluded.clone());
+                for &(fy, fz) in &self.config.symmetry.flips()[1..] {
+                    let other =
+                        self.exhaustive_pool_excluding(&q.flipped(fy, fz), k, excluded.clone());
+                    pool = merge_pools(pool, other, k);
+                }
+                pool
             }
         };
-        let mut pool = pool_of(q);
-        for &(fy, fz) in &self.config.symmetry.flips()[1..] {
-            pool = merge_pools(pool, pool_of(&q.flipped(fy, fz)), self.config.neighbours());
-        }
         if pool.is_empty() {
             return Ok(fallback(Status::NoMatch));
         }
@@ -359,36 +365,63 @@ impl<'a> Matcher<'a> {
     }
 
     /// [`pruned_pool`](Self::pruned_pool) without the entries in `excluded`.
+    ///
+    /// With symmetric copies (`MatchConfig::symmetry`) every `(entry, copy)` pair is a
+    /// candidate and the pairs share each level's keep count, so that the copies cost
+    /// little more than one query; the finest level keeps `keep` pairs per copy, and each
+    /// entry then stands once, at its nearest copy ([`crate::reference::pruned_copies`]).
     pub fn pruned_pool_excluding(
         &self,
         q: &Pyramid,
         excluded: std::ops::Range<u32>,
     ) -> Vec<(u32, f64)> {
+        let flips = self.config.symmetry.flips();
+        let copies: Vec<Pyramid> = flips[1..]
+            .iter()
+            .map(|&(fy, fz)| q.flipped(fy, fz))
+            .collect();
+        let qs: Vec<&Pyramid> = std::iter::once(q).chain(copies.iter()).collect();
         let levels = self.config.levels.len();
-        let mut cands: Vec<Candidate> = (0..self.db.len() as u32)
-            .filter(|e| !excluded.contains(e))
-            .map(|entry| Candidate {
-                entry,
-                running: 0.0,
+        let mut cands: Vec<Candidate> = (0..qs.len() as u8)
+            .flat_map(|copy| {
+                (0..self.db.len() as u32)
+                    .filter(|e| !excluded.contains(e))
+                    .map(move |entry| Candidate {
+                        entry,
+                        copy,
+                        running: 0.0,
+                    })
             })
             .collect();
         for level in (0..levels).rev() {
-            cands = self.prune_level(q, level, &cands);
+            cands = self.prune_level(&qs, level, &cands);
             if cands.is_empty() {
                 break;
             }
         }
+        if qs.len() > 1 {
+            let mut seen = std::collections::HashSet::with_capacity(cands.len());
+            cands.retain(|c| seen.insert(c.entry));
+            cands.truncate(self.config.neighbours());
+        }
         cands.iter().map(|c| (c.entry, c.running)).collect()
     }
 
-    fn prune_level(&self, q: &Pyramid, level: usize, cands: &[Candidate]) -> Vec<Candidate> {
+    fn prune_level(&self, qs: &[&Pyramid], level: usize, cands: &[Candidate]) -> Vec<Candidate> {
         let params = &self.config.levels[level];
         let cost = self.costs[level];
         let w = params.weight;
-        let qw = q.level(level).words();
         let mask = self.mask_for(level);
-        let mut top = TopK::new(params.keep);
+        // The finest level keeps as many pairs per copy, so that the entries left after
+        // each keeps its nearest copy are still `keep`.
+        let keep = if level == 0 {
+            params.keep * qs.len()
+        } else {
+            params.keep
+        };
+        let mut top = TopK::new(keep);
         for &c in cands {
+            let qw = qs[c.copy as usize].level(level).words();
             // The largest level distance b that can still keep this candidate.
             let by_limit = match self.config.limit_applies_to {
                 LimitTarget::LevelDistance => params.limit,
@@ -421,6 +454,7 @@ impl<'a> Matcher<'a> {
                 key,
                 cand: Candidate {
                     entry: c.entry,
+                    copy: c.copy,
                     running,
                 },
             });
@@ -451,6 +485,7 @@ impl<'a> Matcher<'a> {
                 key: d,
                 cand: Candidate {
                     entry: entry as u32,
+                    copy: 0,
                     running: d,
                 },
             });

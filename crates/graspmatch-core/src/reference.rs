@@ -130,16 +130,32 @@ pub fn pruned(
     db: &DatabaseView<'_>,
     q: &[TriGrid],
 ) -> Vec<(u32, f64)> {
-    let mut cands: Vec<(u32, f64)> = (0..db.len() as u32).map(|e| (e, 0.0)).collect();
+    pruned_copies(config, mask, db, &[q.to_vec()])
+}
+
+/// Pruning of several copies of one query at once (its symmetric copies, `copies[c]` the
+/// levels of copy `c`): every `(entry, copy)` pair is a candidate, the pairs share each
+/// level's keep count, except at the finest level, which keeps `keep` times the number of
+/// copies; then each entry is kept once, at its best pair, and the pool is cut to `keep`.
+/// With one copy this is [`pruned`].
+pub fn pruned_copies(
+    config: &MatchConfig,
+    mask: &GripperMask,
+    db: &DatabaseView<'_>,
+    copies: &[Vec<TriGrid>],
+) -> Vec<(u32, f64)> {
+    let mut cands: Vec<(u32, usize, f64)> = (0..copies.len())
+        .flat_map(|c| (0..db.len() as u32).map(move |e| (e, c, 0.0)))
+        .collect();
     for level in (0..config.levels.len()).rev() {
         let p = &config.levels[level];
-        let mut next: Vec<(f64, u32, f64)> = Vec::new();
-        for &(entry, running) in &cands {
+        let mut next: Vec<(f64, u32, usize, f64)> = Vec::new();
+        for &(entry, copy, running) in &cands {
             let b = cell_distance(
                 config,
                 mask,
                 level,
-                &q[level],
+                &copies[copy][level],
                 &entry_grid(db, level, entry as usize),
             );
             let running = running + p.weight * b;
@@ -154,13 +170,25 @@ pub fn pruned(
                 RankBy::LevelDistance => b,
                 RankBy::RunningDistance => running,
             };
-            next.push((key, entry, running));
+            next.push((key, entry, copy, running));
         }
-        next.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        next.truncate(p.keep);
-        cands = next.into_iter().map(|(_, e, r)| (e, r)).collect();
+        next.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        let keep = if level == 0 {
+            p.keep * copies.len()
+        } else {
+            p.keep
+        };
+        next.truncate(keep);
+        cands = next.into_iter().map(|(_, e, c, r)| (e, c, r)).collect();
     }
-    cands
+    let mut seen = std::collections::HashSet::new();
+    let mut out: Vec<(u32, f64)> = cands
+        .into_iter()
+        .filter(|&(e, _, _)| seen.insert(e))
+        .map(|(e, _, r)| (e, r))
+        .collect();
+    out.truncate(config.levels.first().map_or(0, |l| l.keep));
+    out
 }
 
 /// Eq. 3 and 4 as written in the paper.

@@ -90,7 +90,7 @@ impl Default for PlanParams {
             nms_distance_m: 0.01,
             nms_angle_rad: 0.35,
             score: PlanScore::Matching,
-            clearance_m: 0.002,
+            clearance_m: 0.001,
         }
     }
 }

@@ -70,13 +70,14 @@ fn presets() {
     assert!(MatchConfig::preset("nope").is_none());
     let sym = MatchConfig::preset("relaxed-symmetric").expect("preset");
     assert_eq!(sym.symmetry.flips().len(), 4);
-    assert_eq!(
-        MatchConfig {
-            symmetry: graspmatch_core::Symmetry::None,
-            ..sym
-        },
-        MatchConfig::relaxed()
-    );
+    let mut plain = MatchConfig {
+        symmetry: graspmatch_core::Symmetry::None,
+        ..sym
+    };
+    for l in &mut plain.levels[1..] {
+        l.keep /= 2;
+    }
+    assert_eq!(plain, MatchConfig::relaxed());
     // Parameter files without the field mean no symmetric copies (the paper's matching).
     let old: MatchConfig = toml::from_str("fallback_score = 0.5").expect("parse");
     assert_eq!(old.symmetry, graspmatch_core::Symmetry::None);

@@ -204,13 +204,17 @@ proptest! {
 
     /// With symmetric copies, every entry stands at the nearest of its distances to the
     /// copies: exhaustively, the k nearest by that distance (the plain reference over all
-    /// entries); pruned, the union of each copy's pruned pool.
+    /// entries); pruned, the pairs of entry and copy pruned together.
     #[test]
     fn symmetric_matching_equals_the_reference(
         entries in prop::collection::vec((kind(), any::<u64>(), any::<bool>()), 1..30),
         qk in kind(), qs: u64, k in 1usize..12, half_turn_only: bool,
+        keeps in [1usize..30, 1usize..30, 1usize..30, 1usize..30],
+        limits in [0.0..800.0f64, 0.0..200.0f64, 0.0..100.0f64, 0.0..40.0f64],
+        running: bool, rank_level: bool,
     ) {
-        let mut config = small_config([k, 20, 25, 30], [800.0, 200.0, 100.0, 40.0], false, false);
+        let mut config = small_config(keeps, limits, running, rank_level);
+        config.levels[0].keep = k;
         config.symmetry = if half_turn_only {
             graspmatch_core::Symmetry::HalfTurn
         } else {
@@ -246,18 +250,8 @@ proptest! {
                 prop_assert_eq!(g.0, w.0);
                 prop_assert!((g.1 - w.1).abs() < 1e-9);
             }
-            // Pruned: the union of the copies' pools, each entry at its nearest.
-            let mut union: Vec<(u32, f64)> = Vec::new();
-            for c in &copies {
-                for (entry, d) in reference::pruned(&config, m.mask(), &view, c) {
-                    match union.iter_mut().find(|u| u.0 == entry) {
-                        Some(u) => u.1 = u.1.min(d),
-                        None => union.push((entry, d)),
-                    }
-                }
-            }
-            union.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
-            union.truncate(k);
+            // Pruned: the (entry, copy) pairs share the keep counts (the reference).
+            let union = reference::pruned_copies(&config, m.mask(), &view, &copies);
             let e = m.evaluate_with(&q, MatchMode::Pruned).expect("eval");
             let got: Vec<(u32, f64)> = e.neighbours.iter().map(|n| (n.entry, n.distance)).collect();
             prop_assert_eq!(got.len(), union.len());
