@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Rebuilds the YCB database at the paper's size, with physics-checked labels beside the
 # metric's, and reruns every experiment, writing the reports and plots that README.md shows
-# into docs/results/. Takes about 35 minutes on the project's 2-core machine (the physics
+# into docs/results/. Takes about 25 minutes on the project's 2-core machine (the physics
 # trials are 13 of them).
 #   scripts/reproduce-experiments.sh [MESH_FOLDER]   (default: ../shared/data/ycb)
 set -euo pipefail
