@@ -467,6 +467,18 @@ pub enum ProtocolArg {
     Both,
 }
 
+impl ProtocolArg {
+    /// Whether `protocol` is one of those asked for.
+    pub fn includes(self, protocol: graspmatch_eval::experiments::Protocol) -> bool {
+        use graspmatch_eval::experiments::Protocol;
+        match self {
+            ProtocolArg::Both => true,
+            ProtocolArg::Grasp => protocol == Protocol::LeaveOneGraspOut,
+            ProtocolArg::Object => protocol == Protocol::LeaveOneObjectOut,
+        }
+    }
+}
+
 /// Arguments of `experiment ideal`.
 #[derive(Debug, Args)]
 pub struct IdealArgs {

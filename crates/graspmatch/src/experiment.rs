@@ -193,12 +193,7 @@ fn ideal(a: &IdealArgs) -> anyhow::Result<Vec<Report>> {
     ] {
         let (stem, name) = suffixed(stem, name, &label);
         let (stem, name) = (stem.as_str(), name.as_str());
-        let wanted = match a.protocol {
-            ProtocolArg::Both => true,
-            ProtocolArg::Grasp => p == Protocol::LeaveOneGraspOut,
-            ProtocolArg::Object => p == Protocol::LeaveOneObjectOut,
-        };
-        if !wanted {
+        if !a.protocol.includes(p) {
             continue;
         }
         let t = Instant::now();
@@ -291,11 +286,7 @@ fn db_size(a: &DbSizeArgs) -> anyhow::Result<()> {
     sizes.sort_unstable();
     let protocols: Vec<Protocol> = [Protocol::LeaveOneGraspOut, Protocol::LeaveOneObjectOut]
         .into_iter()
-        .filter(|&p| match a.protocol {
-            ProtocolArg::Both => true,
-            ProtocolArg::Grasp => p == Protocol::LeaveOneGraspOut,
-            ProtocolArg::Object => p == Protocol::LeaveOneObjectOut,
-        })
+        .filter(|&p| a.protocol.includes(p))
         .collect();
     let points = experiments::db_size(&db, &config, &sizes, a.queries, a.seed, &protocols)?;
     let short = |p: Protocol| match p {
