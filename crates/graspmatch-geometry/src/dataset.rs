@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::GeometryError;
 use crate::mesh::Mesh;
 use crate::quality::{Quality, QualityParams, evaluate_robust};
+use crate::refine::{RefineLimits, RefineParams, refine};
 use crate::sampling::{SamplingParams, antipodal, perturb};
 use crate::scene::Scene;
 use crate::stable::stable_poses;
@@ -52,6 +53,9 @@ pub struct DatasetParams {
     pub sampling: SamplingParams,
     /// The quality metric.
     pub quality: QualityParams,
+    /// Local optimisation of each good grasp before it is kept (off by default; the
+    /// paper's planner-made database is closer to `steps = 24`).
+    pub refine: RefineParams,
 }
 
 impl Default for DatasetParams {
@@ -69,6 +73,7 @@ impl Default for DatasetParams {
             min_pose_probability: 0.05,
             sampling: SamplingParams::default(),
             quality: QualityParams::default(),
+            refine: RefineParams::default(),
         }
     }
 }
@@ -226,9 +231,25 @@ pub fn build_object(
                 colliding.push(item);
             }
         } else if q.is_good() {
-            last_antipodal[pi] = Some(pose);
             if good.len() < params.good_per_object {
-                good.push(item);
+                let t = Instant::now();
+                let limits = RefineLimits {
+                    max_upward_approach: plane_z.map(|_| params.sampling.max_upward_approach),
+                };
+                let (pose, q) = refine(
+                    scene,
+                    gripper,
+                    (pose, q),
+                    &params.quality,
+                    &params.refine,
+                    limits,
+                    &mut rng,
+                );
+                timings.quality += t.elapsed();
+                last_antipodal[pi] = Some(pose);
+                good.push((pi as u32, pose, q));
+            } else {
+                last_antipodal[pi] = Some(pose);
             }
         } else {
             let max = params.quality.max_energy;

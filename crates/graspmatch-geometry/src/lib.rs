@@ -9,6 +9,7 @@ pub mod error;
 pub mod mesh;
 pub mod primitives;
 pub mod quality;
+pub mod refine;
 pub mod sampling;
 pub mod scene;
 pub mod stable;
