@@ -53,8 +53,8 @@ pub struct DatasetParams {
     pub sampling: SamplingParams,
     /// The quality metric.
     pub quality: QualityParams,
-    /// Local optimisation of each good grasp before it is kept (off by default; the
-    /// paper's planner-made database is closer to `steps = 24`).
+    /// Local optimisation of each good grasp before it is kept, as the paper's planner-made
+    /// database grasps were (`steps = 0` keeps them as sampled).
     pub refine: RefineParams,
 }
 

@@ -193,29 +193,72 @@ pub fn evaluate_robust(
     params: &QualityParams,
 ) -> Quality {
     let nominal = evaluate(scene, gripper, world_from_gripper, params);
+    robust_below(
+        scene,
+        gripper,
+        world_from_gripper,
+        params,
+        nominal,
+        f32::INFINITY,
+    )
+    .unwrap_or(nominal)
+}
+
+/// [`evaluate_robust`] given the nominal pose's quality, when its energy is below `bound`;
+/// `None` as soon as enough error poses are at or above `bound` that the median cannot be
+/// below it (a refused downhill step then costs a few evaluations, not thirteen).
+/// Colliding grasps (nominal energy −1) are returned as they are.
+pub fn evaluate_robust_below(
+    scene: &Scene,
+    gripper: &Gripper,
+    world_from_gripper: &Pose,
+    params: &QualityParams,
+    nominal: Quality,
+    bound: f32,
+) -> Option<Quality> {
+    robust_below(scene, gripper, world_from_gripper, params, nominal, bound)
+}
+
+fn robust_below(
+    scene: &Scene,
+    gripper: &Gripper,
+    world_from_gripper: &Pose,
+    params: &QualityParams,
+    nominal: Quality,
+    bound: f32,
+) -> Option<Quality> {
     if !params.pose_errors.enabled || nominal.energy < 0.0 {
-        return nominal;
+        return (nominal.energy < bound || nominal.energy < 0.0).then_some(nominal);
     }
-    let mut energies: Vec<f32> = params
-        .pose_errors
-        .stencil()
-        .iter()
-        .skip(1)
-        .map(|e| {
-            let q = evaluate(scene, gripper, &(*world_from_gripper * *e), params);
-            if q.energy < 0.0 {
-                params.max_energy
-            } else {
-                q.energy
-            }
-        })
-        .collect();
+    let stencil = params.pose_errors.stencil();
+    let n = stencil.len();
+    // The median is sorted[n / 2]; it is below `bound` unless more than n - n/2 - 1
+    // energies are at or above it.
+    let most_at_or_above = n - n / 2 - 1;
+    let mut energies = Vec::with_capacity(n);
     energies.push(nominal.energy);
-    energies.sort_by(f32::total_cmp);
-    Quality {
-        energy: energies[energies.len() / 2],
-        ..nominal
+    let mut at_or_above = usize::from(nominal.energy >= bound);
+    for e in stencil.iter().skip(1) {
+        if at_or_above > most_at_or_above {
+            return None;
+        }
+        let q = evaluate(scene, gripper, &(*world_from_gripper * *e), params);
+        let energy = if q.energy < 0.0 {
+            params.max_energy
+        } else {
+            q.energy
+        };
+        at_or_above += usize::from(energy >= bound);
+        energies.push(energy);
     }
+    if at_or_above > most_at_or_above {
+        return None;
+    }
+    energies.sort_by(f32::total_cmp);
+    Some(Quality {
+        energy: energies[n / 2],
+        ..nominal
+    })
 }
 
 /// The quality of the grasp at `world_from_gripper`, at that pose alone.

@@ -14,7 +14,7 @@ use parry3d::math::Pose;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::quality::{Quality, QualityParams, evaluate_robust};
+use crate::quality::{Quality, QualityParams, evaluate, evaluate_robust_below};
 use crate::sampling::{SamplingParams, perturb};
 use crate::scene::Scene;
 
@@ -22,8 +22,8 @@ use crate::scene::Scene;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RefineParams {
-    /// Downhill steps tried per good grasp (0: store grasps as sampled). Each costs one
-    /// robust quality evaluation.
+    /// Downhill steps tried per good grasp (0: store grasps as sampled). A refused step
+    /// costs one to seven quality evaluations, an accepted one thirteen.
     pub steps: usize,
     /// Largest translation of the first step, metres (the last is a tenth of it).
     pub translation_m: f32,
@@ -34,9 +34,9 @@ pub struct RefineParams {
 impl Default for RefineParams {
     fn default() -> Self {
         Self {
-            steps: 0,
-            translation_m: 0.006,
-            rotation_rad: 0.15,
+            steps: 128,
+            translation_m: 0.03,
+            rotation_rad: 0.6,
         }
     }
 }
@@ -80,8 +80,16 @@ pub fn refine(
         {
             continue;
         }
-        let q = evaluate_robust(scene, gripper, &pose, quality);
-        if q.energy >= 0.0 && q.energy < best_q.energy {
+        // Screening at the nominal pose first (1 evaluation instead of 13): a step whose
+        // nominal energy is no better than the current robust energy is almost never a
+        // robust improvement, and most steps are refused.
+        let nominal = evaluate(scene, gripper, &pose, quality);
+        if nominal.energy < 0.0 || nominal.energy >= best_q.energy {
+            continue;
+        }
+        if let Some(q) =
+            evaluate_robust_below(scene, gripper, &pose, quality, nominal, best_q.energy)
+        {
             best = pose;
             best_q = q;
         }
@@ -92,7 +100,7 @@ pub fn refine(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::quality::evaluate;
+    use crate::quality::evaluate_robust;
     use crate::sampling::gripper_pose;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
@@ -163,7 +171,10 @@ mod tests {
         let (p, q) = refine(&scene, &gripper, (start, q0), &qp, &on, limits, &mut rng);
         assert_eq!((p, q.energy), (start, -1.0));
         let q1 = evaluate_robust(&scene, &gripper, &start, &qp);
-        let off = RefineParams::default();
+        let off = RefineParams {
+            steps: 0,
+            ..RefineParams::default()
+        };
         let (p, q) = refine(&scene, &gripper, (start, q1), &qp, &off, limits, &mut rng);
         assert_eq!((p, q), (start, q1));
     }

@@ -3,7 +3,10 @@
 use glam::{Quat, Vec3};
 use graspmatch_core::{Cell, GridSpec, Gripper};
 use graspmatch_geometry::dataset::{DatasetParams, build_object};
-use graspmatch_geometry::quality::{PoseErrors, QualityParams, evaluate, evaluate_robust};
+use graspmatch_geometry::quality::{
+    PoseErrors, QualityParams, evaluate, evaluate_robust, evaluate_robust_below,
+};
+use graspmatch_geometry::refine::RefineParams;
 use graspmatch_geometry::sampling::gripper_pose;
 use graspmatch_geometry::scene::{Scene, triangle_overlaps_box};
 use graspmatch_geometry::stable::stable_poses;
@@ -217,6 +220,46 @@ fn grasps_off_the_object_or_through_it_are_bad() {
 }
 
 #[test]
+fn refining_lowers_the_energy_of_the_good_grasps_and_keeps_the_mix() {
+    let mesh = Mesh::cuboid(Vec3::new(0.02, 0.03, 0.05));
+    let spec = GridSpec::new(0.12, vec![20, 10, 5]).expect("spec");
+    let plain = DatasetParams {
+        good_per_object: 12,
+        bad_per_object: 9,
+        colliding_per_object: 3,
+        max_candidates: 800,
+        refine: RefineParams {
+            steps: 0,
+            ..RefineParams::default()
+        },
+        ..DatasetParams::default()
+    };
+    let refined = DatasetParams {
+        refine: RefineParams {
+            steps: 48,
+            ..RefineParams::default()
+        },
+        ..plain.clone()
+    };
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let mean_good = |p: &DatasetParams| {
+        let d = build_object(&mesh, &Gripper::pr2(), &spec, p, 9, &stop).expect("build");
+        let good: Vec<f32> = d
+            .samples
+            .iter()
+            .filter(|s| s.quality.is_good())
+            .map(|s| s.quality.energy)
+            .collect();
+        assert_eq!(good.len(), 12);
+        let col = d.samples.iter().filter(|s| s.quality.energy < 0.0).count();
+        assert_eq!(col, 3);
+        good.iter().sum::<f32>() / good.len() as f32
+    };
+    let (before, after) = (mean_good(&plain), mean_good(&refined));
+    assert!(after < before - 0.5, "mean good energy {before} -> {after}");
+}
+
+#[test]
 fn building_an_object_is_deterministic_and_mixed() {
     let mesh = Mesh::cuboid(Vec3::new(0.02, 0.03, 0.05));
     let spec = GridSpec::new(0.12, vec![20, 10, 5]).expect("spec");
@@ -361,6 +404,27 @@ proptest! {
         prop_assert_eq!(q.nominal_energy, nominal.energy);
         prop_assert_eq!(q.contact, nominal.contact);
         prop_assert_eq!(q.width_m, nominal.width_m);
+    }
+
+    /// The early-out version decides exactly as the full median would.
+    #[test]
+    fn robust_energy_below_a_bound_is_the_filtered_robust_energy(
+        x in -0.03f32..0.03, y in -0.03f32..0.03, z in 0.07f32..0.125, turn in -0.8f32..0.8,
+        bound in 0.0f32..110.0,
+    ) {
+        let scene = box_on_table();
+        let g = Gripper::pr2();
+        let p = QualityParams::default();
+        let pose = gripper_pose(
+            Vec3::new(x, y, z),
+            Vec3::NEG_Z,
+            Quat::from_rotation_z(turn) * Vec3::Y,
+        );
+        let full = evaluate_robust(&scene, &g, &pose, &p);
+        let nominal = evaluate(&scene, &g, &pose, &p);
+        let below = evaluate_robust_below(&scene, &g, &pose, &p, nominal, bound);
+        let expected = (full.energy < bound || full.energy < 0.0).then_some(full);
+        prop_assert_eq!(below, expected);
     }
 }
 

@@ -81,6 +81,9 @@ fn dataset_params(args: &BuildDbArgs) -> anyhow::Result<DatasetParams> {
     if let Some(n) = args.max_candidates {
         p.max_candidates = n;
     }
+    if let Some(n) = args.refine_steps {
+        p.refine.steps = n;
+    }
     Ok(p)
 }
 

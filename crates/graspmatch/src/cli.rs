@@ -87,6 +87,10 @@ pub struct BuildDbArgs {
     /// Candidates evaluated per object at most (default 4000).
     #[arg(long)]
     pub max_candidates: Option<usize>,
+    /// Downhill steps of local optimisation per good grasp, as a grasp planner's last step
+    /// (0: keep the grasps as sampled; default 128; docs/database-build.md).
+    #[arg(long)]
+    pub refine_steps: Option<usize>,
     /// A TOML file of dataset parameters (sampling, quality metric, quotas).
     #[arg(long, value_name = "TOML")]
     pub dataset: Option<PathBuf>,

@@ -453,6 +453,7 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
         bad: None,
         colliding: None,
         max_candidates: None,
+        refine_steps: None,
         dataset: None,
         labels: crate::cli::LabelsArg::Both,
         physics: crate::cli::PhysicsArgs {
