@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Rebuilds the YCB database at the paper's size, with physics-checked labels beside the
 # metric's, and reruns every experiment, writing the reports and plots that README.md shows
-# into docs/results/. Takes about 25 minutes on the project's 2-core machine (the physics
+# into docs/results/. Takes about 35 minutes on the project's 2-core machine (the physics
 # trials are 13 of them).
 #   scripts/reproduce-experiments.sh [MESH_FOLDER]   (default: ../shared/data/ycb)
 set -euo pipefail
@@ -30,5 +30,12 @@ for preset in zhang2011 relaxed; do
   $BIN experiment pruning --db "$DB" --preset "$preset" --stride 10 --out-dir "$OUT/$preset"
   $BIN experiment db-size --db "$DB" --sizes 1000,3000,10000 --out-dir "$OUT/$preset" --preset "$preset"
 done
+# The paper's setting: free-floating objects (no table in the grids), ideal grids only.
+FREE=target/experiments/ycb-free.gmdb
+if [[ "${REUSE_DB:-0}" != 1 || ! -f "$FREE" ]]; then
+  $BIN build-db --objects "$YCB" --out "$FREE" --good 150 --bad 170 --colliding 20 --max-candidates 8000 \
+    --no-support-plane | tail -3
+fi
+$BIN experiment ideal --db "$FREE" --preset relaxed-symmetric --out-dir "$OUT/free-floating"
 # The records and the SVG scatter plots are large; the summaries and PNGs are what is kept.
 find "$OUT" \( -name 'ideal.json' -o -name 'single-view.json' -o -name '*.svg' \) -delete
