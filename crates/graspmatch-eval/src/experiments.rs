@@ -140,22 +140,90 @@ pub fn ideal(
     let ranges = object_ranges(db)?;
     // The matcher's view: its labels (stored, metric or physics) are the ground truth.
     let view = matcher.database().clone();
+    score_ideal(
+        db,
+        &view,
+        matcher,
+        mode,
+        stride,
+        |e, object| match protocol {
+            Protocol::LeaveOneGraspOut => e as u32..e as u32 + 1,
+            Protocol::LeaveOneObjectOut => ranges[object as usize].clone(),
+        },
+    )
+}
+
+/// Experiment IV.A with the queries taken from another database (`queries`, ground truth
+/// from its `labels`), built from the same meshes or some of them, e.g. without the
+/// refinement step: how a database judges grasps it was not built from. Leave one object
+/// out leaves out the database's grasps of the query's mesh (matched by file name and
+/// digest); leave one grasp out leaves nothing out (the query is not in the database).
+pub fn ideal_cross(
+    db: &Database,
+    matcher: &Matcher<'_>,
+    queries: &Database,
+    labels: graspmatch_db::LabelSet,
+    protocol: Protocol,
+    mode: MatchMode,
+    stride: usize,
+) -> Result<Vec<Record>, ExperimentError> {
+    if queries.metadata().spec != db.metadata().spec {
+        return Err(ExperimentError::Database(format!(
+            "{}: its grid spec differs from {}'s",
+            queries.path().display(),
+            db.path().display()
+        )));
+    }
+    let ranges = object_ranges(db)?;
+    let sources = &db.metadata().sources;
+    // For each query object, the database's entries of the same mesh (none if absent).
+    let same: Vec<Range<u32>> = queries
+        .metadata()
+        .sources
+        .iter()
+        .map(|q| {
+            sources
+                .iter()
+                .position(|s| s.name == q.name && s.digest == q.digest)
+                .map_or(0..0, |i| ranges[i].clone())
+        })
+        .collect();
+    let view = queries.view_for(labels)?;
+    score_ideal(
+        queries,
+        &view,
+        matcher,
+        mode,
+        stride,
+        |_, object| match protocol {
+            Protocol::LeaveOneGraspOut => 0..0,
+            Protocol::LeaveOneObjectOut => same.get(object as usize).cloned().unwrap_or(0..0),
+        },
+    )
+}
+
+/// Scores every `stride`-th entry of `queries` (ground truth from `view`, its labels)
+/// against `matcher`, leaving out the matcher's entries `excluded(entry, object)`.
+fn score_ideal(
+    queries: &Database,
+    view: &graspmatch_core::DatabaseView<'_>,
+    matcher: &Matcher<'_>,
+    mode: MatchMode,
+    stride: usize,
+    excluded: impl Fn(usize, u32) -> Range<u32> + Sync,
+) -> Result<Vec<Record>, ExperimentError> {
     let spec = view.spec().clone();
-    let baseline = crate::baseline::Baseline::new(&spec, &db.metadata().gripper);
-    (0..db.len())
+    let baseline = crate::baseline::Baseline::new(&spec, &queries.metadata().gripper);
+    (0..queries.len())
         .step_by(stride.max(1))
         .collect::<Vec<_>>()
         .par_iter()
         .map(|&e| {
-            let meta = db.entry(e).unwrap_or_default();
+            let meta = queries.entry(e).unwrap_or_default();
             let p = view.pyramid(e)?;
             let q = Pyramid::from_finest(&spec, hide_interior(p.finest()))?;
             let base = baseline.score(q.finest());
-            let excluded = match protocol {
-                Protocol::LeaveOneGraspOut => e as u32..e as u32 + 1,
-                Protocol::LeaveOneObjectOut => ranges[meta.object as usize].clone(),
-            };
-            let ev = matcher.evaluate_excluding(&q, mode, excluded)?;
+            let ev = matcher.evaluate_excluding(&q, mode, excluded(e, meta.object))?;
             Ok(Record {
                 entry: e as u32,
                 object: meta.object,

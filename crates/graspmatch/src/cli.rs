@@ -498,6 +498,11 @@ pub struct IdealArgs {
     /// Score every N-th database grasp (1: all).
     #[arg(long, default_value_t = 1)]
     pub stride: usize,
+    /// Take the queries from this database instead (built from the same meshes, e.g. with
+    /// `--refine-steps 0`): leave one object out then leaves out `--db`'s grasps of the
+    /// query's mesh, leave one grasp out nothing.
+    #[arg(long, value_name = "DB")]
+    pub queries: Option<PathBuf>,
     /// Where to write the report (.md, .json) and the plots.
     #[arg(long, default_value = "experiments")]
     pub out_dir: PathBuf,

@@ -178,6 +178,12 @@ fn ideal(a: &IdealArgs) -> anyhow::Result<Vec<Report>> {
     let db = Database::open(&a.db)?;
     let matcher = crate::evaluate::open_matcher(&db, &a.source, a.match_labels.set(), None)?;
     let label = run_label(&a.source, a.match_labels);
+    let queries = a.queries.as_deref().map(Database::open).transpose()?;
+    let label = match &queries {
+        Some(_) if label.is_empty() => "cross".to_string(),
+        Some(_) => format!("{label}-cross"),
+        None => label,
+    };
     let mut reports = Vec::new();
     for (p, name, stem) in [
         (
@@ -197,7 +203,18 @@ fn ideal(a: &IdealArgs) -> anyhow::Result<Vec<Report>> {
             continue;
         }
         let t = Instant::now();
-        let records = experiments::ideal(&db, &matcher, p, mode(a.mode), a.stride)?;
+        let records = match &queries {
+            None => experiments::ideal(&db, &matcher, p, mode(a.mode), a.stride)?,
+            Some(q) => experiments::ideal_cross(
+                &db,
+                &matcher,
+                q,
+                a.match_labels.set(),
+                p,
+                mode(a.mode),
+                a.stride,
+            )?,
+        };
         tracing::info!(
             experiment = name,
             grasps = records.len(),
@@ -479,6 +496,7 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
             protocol: ProtocolArg::Both,
             mode: ModeArg::Pruned,
             stride: 1,
+            queries: None,
             out_dir: dir.clone(),
             match_labels: MatchLabelsArg::Stored,
             source: source.clone(),

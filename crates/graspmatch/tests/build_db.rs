@@ -546,3 +546,78 @@ fn db_size_reports_both_protocols_and_agrees_with_the_ideal_experiment() {
         .expect("object-out point");
     assert_ne!(object_out["roc_auc"], full["roc_auc"]);
 }
+
+/// The records of the one JSON report in `dir`.
+fn ideal_records(dir: &std::path::Path) -> Vec<serde_json::Value> {
+    let path = std::fs::read_dir(dir)
+        .expect("dir")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| p.extension().is_some_and(|x| x == "json"))
+        .expect("a json report");
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(path).expect("read")).expect("json");
+    v[0]["records"].as_array().expect("records").clone()
+}
+
+#[test]
+fn ideal_with_queries_from_another_database() {
+    let objs = objects("cross");
+    let d = dir("cross");
+    let refined = d.join("refined.gmdb");
+    let sampled = d.join("sampled.gmdb");
+    for (db, extra) in [
+        (&refined, &[][..]),
+        (&sampled, &["--refine-steps", "0"][..]),
+    ] {
+        let o = build(&objs, db, extra);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let run =
+        |db: &std::path::Path, queries: Option<&std::path::Path>, protocol: &str, out: &str| {
+            let mut args = vec![
+                "experiment",
+                "ideal",
+                "--db",
+                s(db),
+                "--protocol",
+                protocol,
+                "--preset",
+                "relaxed",
+                "--out-dir",
+            ];
+            let out = d.join(out);
+            args.push(s(&out));
+            if let Some(q) = queries {
+                args.extend(["--queries", s(q)]);
+            }
+            let o = graspmatch(&args);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            ideal_records(&out)
+        };
+    // A database as its own query set, leaving each query's object out: the plain
+    // leave-one-object-out experiment, score for score.
+    let plain = run(&refined, None, "object", "plain");
+    let same = run(&refined, Some(&refined), "object", "same");
+    assert_eq!(plain.len(), same.len());
+    for (a, b) in plain.iter().zip(&same) {
+        assert_eq!(a["score"], b["score"]);
+        assert_eq!(a["good"], b["good"]);
+    }
+    // The sampled grasps judged by the refined database: one record per sampled grasp,
+    // the ground truth the sampled database's own.
+    let cross = run(&refined, Some(&sampled), "object", "cross");
+    let own = run(&sampled, None, "object", "own");
+    assert_eq!(cross.len(), own.len());
+    assert!(
+        cross
+            .iter()
+            .zip(&own)
+            .all(|(a, b)| a["good"] == b["good"] && a["quality"] == b["quality"])
+    );
+    assert!(
+        cross
+            .iter()
+            .zip(&own)
+            .any(|(a, b)| a["score"] != b["score"])
+    );
+}
