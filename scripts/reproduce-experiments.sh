@@ -37,5 +37,15 @@ if [[ "${REUSE_DB:-0}" != 1 || ! -f "$FREE" ]]; then
     --no-support-plane | tail -3
 fi
 $BIN experiment ideal --db "$FREE" --preset relaxed-symmetric --out-dir "$OUT/free-floating"
+# A planner-style database: every good grasp refined downhill in energy (docs/database-build.md),
+# its own grasps as queries, then the sampled database's grasps judged by it (--queries).
+REFINED=target/experiments/ycb-refined.gmdb
+if [[ "${REUSE_DB:-0}" != 1 || ! -f "$REFINED" ]]; then
+  $BIN build-db --objects "$YCB" --out "$REFINED" --good 150 --bad 170 --colliding 20 --max-candidates 8000 \
+    --refine-steps 128 | tail -3
+fi
+$BIN experiment ideal --db "$REFINED" --preset relaxed-symmetric --out-dir "$OUT/refined"
+$BIN experiment single-view --db "$REFINED" --objects "$YCB" --preset relaxed-symmetric --out-dir "$OUT/refined"
+$BIN experiment ideal --db "$REFINED" --queries "$DB" --preset relaxed-symmetric --out-dir "$OUT/refined-judging-sampled"
 # The records and the SVG scatter plots are large; the summaries and PNGs are what is kept.
 find "$OUT" \( -name 'ideal.json' -o -name 'single-view.json' -o -name '*.svg' \) -delete

@@ -54,7 +54,8 @@ pub struct DatasetParams {
     /// The quality metric.
     pub quality: QualityParams,
     /// Local optimisation of each good grasp before it is kept, as the paper's planner-made
-    /// database grasps were (`steps = 0` keeps them as sampled).
+    /// database grasps were (off by default: such a database judges sampled grasps worse;
+    /// docs/database-build.md).
     pub refine: RefineParams,
 }
 

@@ -22,7 +22,7 @@ use crate::scene::Scene;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RefineParams {
-    /// Downhill steps tried per good grasp (0: store grasps as sampled). A refused step
+    /// Downhill steps tried per good grasp (0, the default: store grasps as sampled). A refused step
     /// costs one to seven quality evaluations, an accepted one thirteen.
     pub steps: usize,
     /// Largest translation of the first step, metres (the last is a tenth of it).
@@ -34,7 +34,7 @@ pub struct RefineParams {
 impl Default for RefineParams {
     fn default() -> Self {
         Self {
-            steps: 128,
+            steps: 0,
             translation_m: 0.03,
             rotation_rad: 0.6,
         }

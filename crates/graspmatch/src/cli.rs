@@ -88,7 +88,8 @@ pub struct BuildDbArgs {
     #[arg(long)]
     pub max_candidates: Option<usize>,
     /// Downhill steps of local optimisation per good grasp, as a grasp planner's last step
-    /// (0: keep the grasps as sampled; default 128; docs/database-build.md).
+    /// (default 0: keep the grasps as sampled; 128 gives a planner-style database whose own
+    /// grasps match far better and arbitrary grasps worse; docs/database-build.md).
     #[arg(long)]
     pub refine_steps: Option<usize>,
     /// A TOML file of dataset parameters (sampling, quality metric, quotas).
