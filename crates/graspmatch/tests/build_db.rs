@@ -566,8 +566,8 @@ fn ideal_with_queries_from_another_database() {
     let refined = d.join("refined.gmdb");
     let sampled = d.join("sampled.gmdb");
     for (db, extra) in [
-        (&refined, &[][..]),
-        (&sampled, &["--refine-steps", "0"][..]),
+        (&refined, &["--refine-steps", "24"][..]),
+        (&sampled, &[][..]),
     ] {
         let o = build(&objs, db, extra);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
