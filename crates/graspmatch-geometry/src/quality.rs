@@ -193,7 +193,7 @@ pub fn evaluate_robust(
     params: &QualityParams,
 ) -> Quality {
     let nominal = evaluate(scene, gripper, world_from_gripper, params);
-    robust_below(
+    evaluate_robust_below(
         scene,
         gripper,
         world_from_gripper,
@@ -209,17 +209,6 @@ pub fn evaluate_robust(
 /// below it (a refused downhill step then costs a few evaluations, not thirteen).
 /// Colliding grasps (nominal energy −1) are returned as they are.
 pub fn evaluate_robust_below(
-    scene: &Scene,
-    gripper: &Gripper,
-    world_from_gripper: &Pose,
-    params: &QualityParams,
-    nominal: Quality,
-    bound: f32,
-) -> Option<Quality> {
-    robust_below(scene, gripper, world_from_gripper, params, nominal, bound)
-}
-
-fn robust_below(
     scene: &Scene,
     gripper: &Gripper,
     world_from_gripper: &Pose,

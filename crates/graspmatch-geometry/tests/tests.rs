@@ -383,20 +383,23 @@ fn reference_robust(scene: &Scene, g: &Gripper, pose: &Pose, p: &QualityParams) 
     e[6]
 }
 
+/// A grasp from above at `(x, y, z)`, closing along y turned by `turn` about z.
+fn top_down(x: f32, y: f32, z: f32, turn: f32) -> Pose {
+    gripper_pose(
+        Vec3::new(x, y, z),
+        Vec3::NEG_Z,
+        Quat::from_rotation_z(turn) * Vec3::Y,
+    )
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
     #[test]
     fn robust_energy_is_the_median_over_the_error_poses(
         x in -0.03f32..0.03, y in -0.03f32..0.03, z in 0.07f32..0.125, turn in -0.8f32..0.8,
     ) {
-        let scene = box_on_table();
-        let g = Gripper::pr2();
-        let p = QualityParams::default();
-        let pose = gripper_pose(
-            Vec3::new(x, y, z),
-            Vec3::NEG_Z,
-            Quat::from_rotation_z(turn) * Vec3::Y,
-        );
+        let (scene, g, p) = (box_on_table(), Gripper::pr2(), QualityParams::default());
+        let pose = top_down(x, y, z, turn);
         let q = evaluate_robust(&scene, &g, &pose, &p);
         let nominal = evaluate(&scene, &g, &pose, &p);
         prop_assert_eq!(q.energy, reference_robust(&scene, &g, &pose, &p));
@@ -412,14 +415,8 @@ proptest! {
         x in -0.03f32..0.03, y in -0.03f32..0.03, z in 0.07f32..0.125, turn in -0.8f32..0.8,
         bound in 0.0f32..110.0,
     ) {
-        let scene = box_on_table();
-        let g = Gripper::pr2();
-        let p = QualityParams::default();
-        let pose = gripper_pose(
-            Vec3::new(x, y, z),
-            Vec3::NEG_Z,
-            Quat::from_rotation_z(turn) * Vec3::Y,
-        );
+        let (scene, g, p) = (box_on_table(), Gripper::pr2(), QualityParams::default());
+        let pose = top_down(x, y, z, turn);
         let full = evaluate_robust(&scene, &g, &pose, &p);
         let nominal = evaluate(&scene, &g, &pose, &p);
         let below = evaluate_robust_below(&scene, &g, &pose, &p, nominal, bound);
