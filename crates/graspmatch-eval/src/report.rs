@@ -31,6 +31,72 @@ pub struct Group {
     pub baseline: Summary,
     /// The hybrid score's (mean of matching and baseline) figures on the same grasps.
     pub hybrid: Summary,
+    /// The errors at threshold 0.9 per quality-metric bin.
+    pub by_energy: Vec<EnergyBin>,
+}
+
+/// The grasps of one quality-metric (energy) bin and how they fare at threshold 0.9: where
+/// along the metric's range the false negatives and false positives are.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EnergyBin {
+    /// The bin: `colliding`, or a half-open energy range such as `2–4`.
+    pub energies: String,
+    /// Grasps in the bin.
+    pub grasps: usize,
+    /// Good grasps in the bin (by the experiment's labels).
+    pub good: usize,
+    /// Share of the bin's good grasps scoring below 0.9 (discarded), if any are good.
+    pub fn_at_0_9: Option<f64>,
+    /// Share of the bin's bad grasps scoring 0.9 or more (kept), if any are bad.
+    pub fp_at_0_9: Option<f64>,
+}
+
+/// Lower edges of the energy bins (each up to the next; the last open-ended).
+const ENERGY_EDGES: [f32; 10] = [0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 20.0, 40.0, 70.0, 100.0];
+
+/// The records split by energy: colliding first, then [`ENERGY_EDGES`]. A grasp of energy
+/// exactly 10 is good by the metric and counts in `8–10`.
+pub fn energy_bins(records: &[&Record]) -> Vec<EnergyBin> {
+    let bin_of = |q: f32| -> usize {
+        if q < 0.0 {
+            return 0;
+        }
+        if q == 10.0 {
+            return 5;
+        }
+        1 + ENERGY_EDGES.iter().rposition(|&e| q >= e).unwrap_or(0)
+    };
+    let mut names = vec!["colliding".to_string()];
+    for (i, e) in ENERGY_EDGES.iter().enumerate() {
+        names.push(match ENERGY_EDGES.get(i + 1) {
+            Some(next) => format!("{e}–{next}"),
+            None => format!("≥ {e}"),
+        });
+    }
+    // (grasps, good, good below 0.9, bad at or above 0.9) per bin.
+    let mut counts = vec![(0usize, 0usize, 0usize, 0usize); names.len()];
+    for r in records {
+        let c = &mut counts[bin_of(r.quality)];
+        c.0 += 1;
+        if r.good {
+            c.1 += 1;
+            c.2 += usize::from(r.score < 0.9);
+        } else {
+            c.3 += usize::from(r.score >= 0.9);
+        }
+    }
+    names
+        .into_iter()
+        .zip(counts)
+        .filter(|(_, c)| c.0 > 0)
+        .map(|(energies, (n, good, missed, kept))| EnergyBin {
+            energies,
+            grasps: n,
+            good,
+            fn_at_0_9: (good > 0).then(|| missed as f64 / good as f64),
+            fp_at_0_9: (n > good).then(|| kept as f64 / (n - good) as f64),
+        })
+        .collect()
 }
 
 /// A group of `records`.
@@ -43,6 +109,7 @@ pub fn group(name: &str, records: &[&Record]) -> Group {
         summary: summarise(&scored),
         baseline: summarise(&base),
         hybrid: summarise(&hybrid),
+        by_energy: energy_bins(records),
         no_match: records
             .iter()
             .filter(|r| r.status == graspmatch_core::Status::NoMatch)
@@ -157,6 +224,33 @@ pub fn markdown(reports: &[Report]) -> String {
     s
 }
 
+/// Per experiment (all its grasps), the errors at 0.9 by energy bin: good grasps discarded
+/// and bad grasps kept.
+pub fn energy_markdown(reports: &[Report]) -> String {
+    let mut s = String::from(
+        "## Errors at 0.9 by quality\n\nFN: share of the bin's good grasps scoring below 0.9; FP: share of its bad grasps scoring 0.9 or more.\n\n",
+    );
+    for r in reports {
+        let Some(g) = r.groups.first() else { continue };
+        let _ = writeln!(s, "**{}**\n", r.experiment);
+        let _ = writeln!(s, "| energy | grasps | good | FN@0.9 | FP@0.9 |");
+        let _ = writeln!(s, "|---|---:|---:|---:|---:|");
+        for b in &g.by_energy {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} |",
+                b.energies,
+                b.grasps,
+                b.good,
+                b.fn_at_0_9.map_or("–".into(), pct),
+                b.fp_at_0_9.map_or("–".into(), pct),
+            );
+        }
+        s.push('\n');
+    }
+    s
+}
+
 /// Writes `NAME.json` (every figure and record) and `NAME.md` (the summary) for `reports`
 /// into `dir`, atomically.
 pub fn write_reports(
@@ -179,6 +273,7 @@ pub fn write_reports(
             .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
         let _ = writeln!(md, "![{}]({name}.png)\n", r.experiment);
     }
+    md.push_str(&energy_markdown(reports));
     md.push_str(extra_markdown);
     write_atomic(&dir.join(format!("{name}.md")), md.as_bytes())
 }

@@ -107,3 +107,52 @@ fn baseline_scores_by_hand() {
     hit.set(f[0], f[1], f[2], Cell::Occupied);
     assert_eq!(b.score(&hit), 0.0);
 }
+
+#[test]
+fn errors_by_energy_bin_count_by_hand() {
+    use graspmatch_eval::experiments::Record;
+    use graspmatch_eval::report::energy_bins;
+    let r = |quality: f32, good: bool, score: f64| Record {
+        entry: 0,
+        object: 0,
+        quality,
+        good,
+        score,
+        status: graspmatch_core::Status::Matched,
+        known_fraction: 1.0,
+        view: 0,
+        closing_seen: true,
+        baseline: 0.5,
+    };
+    let records = [
+        r(-1.0, false, 0.95), // colliding, kept
+        r(-1.0, false, 0.10),
+        r(0.5, true, 0.95),
+        r(1.5, true, 0.50),   // discarded
+        r(9.0, true, 0.20),   // discarded
+        r(10.0, true, 0.99),  // exactly 10 is good: the 8–10 bin
+        r(15.0, false, 0.90), // kept (0.9 counts as kept)
+        r(150.0, false, 0.0),
+    ];
+    let refs: Vec<&Record> = records.iter().collect();
+    let bins = energy_bins(&refs);
+    let row = |name: &str| {
+        bins.iter()
+            .find(|b| b.energies == name)
+            .unwrap_or_else(|| panic!("no bin {name}: {bins:?}"))
+    };
+    assert_eq!(bins.len(), 5, "{bins:?}");
+    assert_eq!(
+        (row("colliding").grasps, row("colliding").fp_at_0_9),
+        (2, Some(0.5))
+    );
+    assert_eq!(row("colliding").fn_at_0_9, None);
+    assert_eq!((row("0–2").good, row("0–2").fn_at_0_9), (2, Some(0.5)));
+    assert_eq!((row("8–10").good, row("8–10").fn_at_0_9), (2, Some(0.5)));
+    assert_eq!(row("10–20").fp_at_0_9, Some(1.0));
+    assert_eq!(
+        (row("≥ 100").grasps, row("≥ 100").fp_at_0_9),
+        (1, Some(0.0))
+    );
+    assert_eq!(bins.iter().map(|b| b.grasps).sum::<usize>(), records.len());
+}
