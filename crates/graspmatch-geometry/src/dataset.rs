@@ -232,12 +232,14 @@ pub fn build_object(
                 colliding.push(item);
             }
         } else if q.is_good() {
-            if good.len() < params.good_per_object {
+            // Only grasps that are kept are refined; later perturbations start from them.
+            let kept = good.len() < params.good_per_object;
+            let (pose, q) = if kept {
                 let t = Instant::now();
                 let limits = RefineLimits {
                     max_upward_approach: plane_z.map(|_| params.sampling.max_upward_approach),
                 };
-                let (pose, q) = refine(
+                let refined = refine(
                     scene,
                     gripper,
                     (pose, q),
@@ -247,10 +249,13 @@ pub fn build_object(
                     &mut rng,
                 );
                 timings.quality += t.elapsed();
-                last_antipodal[pi] = Some(pose);
-                good.push((pi as u32, pose, q));
+                refined
             } else {
-                last_antipodal[pi] = Some(pose);
+                (pose, q)
+            };
+            last_antipodal[pi] = Some(pose);
+            if kept {
+                good.push((pi as u32, pose, q));
             }
         } else {
             let max = params.quality.max_energy;

@@ -22,8 +22,9 @@ use crate::scene::Scene;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RefineParams {
-    /// Downhill steps tried per good grasp (0, the default: store grasps as sampled). A refused step
-    /// costs one to seven quality evaluations, an accepted one thirteen.
+    /// Downhill steps tried per good grasp (0, the default: store grasps as sampled). A step
+    /// screened out at its nominal pose costs one quality evaluation, any other eight to
+    /// thirteen.
     pub steps: usize,
     /// Largest translation of the first step, metres (the last is a tenth of it).
     pub translation_m: f32,
