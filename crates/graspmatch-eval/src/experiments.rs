@@ -73,6 +73,13 @@ pub struct Record {
     pub closing_seen: bool,
     /// The database-free baseline's score of the same grid ([`crate::baseline`]).
     pub baseline: f64,
+    /// The nearest neighbour's label (true: good); `None` when nothing matched.
+    #[serde(default)]
+    pub nearest_good: Option<bool>,
+    /// Whether the nearest neighbour is a grasp of the query's own object (same mesh);
+    /// `None` when nothing matched.
+    #[serde(default)]
+    pub nearest_same_object: Option<bool>,
 }
 
 impl Record {
@@ -150,6 +157,7 @@ pub fn ideal(
             Protocol::LeaveOneGraspOut => e as u32..e as u32 + 1,
             Protocol::LeaveOneObjectOut => ranges[object as usize].clone(),
         },
+        |object| ranges[object as usize].clone(),
     )
 }
 
@@ -199,11 +207,13 @@ pub fn ideal_cross(
             Protocol::LeaveOneGraspOut => 0..0,
             Protocol::LeaveOneObjectOut => same.get(object as usize).cloned().unwrap_or(0..0),
         },
+        |object| same.get(object as usize).cloned().unwrap_or(0..0),
     )
 }
 
 /// Scores every `stride`-th entry of `queries` (ground truth from `view`, its labels)
-/// against `matcher`, leaving out the matcher's entries `excluded(entry, object)`.
+/// against `matcher`, leaving out the matcher's entries `excluded(entry, object)`;
+/// `own(object)` is the matcher's entries of the query's object (by mesh).
 fn score_ideal(
     queries: &Database,
     view: &graspmatch_core::DatabaseView<'_>,
@@ -211,6 +221,7 @@ fn score_ideal(
     mode: MatchMode,
     stride: usize,
     excluded: impl Fn(usize, u32) -> Range<u32> + Sync,
+    own: impl Fn(u32) -> Range<u32> + Sync,
 ) -> Result<Vec<Record>, ExperimentError> {
     let spec = view.spec().clone();
     let baseline = crate::baseline::Baseline::new(&spec, &queries.metadata().gripper);
@@ -224,6 +235,7 @@ fn score_ideal(
             let q = Pyramid::from_finest(&spec, hide_interior(p.finest()))?;
             let base = baseline.score(q.finest());
             let ev = matcher.evaluate_excluding(&q, mode, excluded(e, meta.object))?;
+            let nearest = ev.neighbours.first();
             Ok(Record {
                 entry: e as u32,
                 object: meta.object,
@@ -235,6 +247,8 @@ fn score_ideal(
                 view: 0,
                 closing_seen: true,
                 baseline: base,
+                nearest_good: nearest.map(|n| n.label > 0.5),
+                nearest_same_object: nearest.map(|n| own(meta.object).contains(&n.entry)),
             })
         })
         .collect()
@@ -391,6 +405,7 @@ pub fn single_view(
                         Protocol::LeaveOneObjectOut => range.clone(),
                     };
                     let ev = matcher.evaluate_excluding(&q, MatchMode::Pruned, excluded)?;
+                    let nearest = ev.neighbours.first();
                     Ok(Record {
                         entry: e,
                         object: o as u32,
@@ -402,6 +417,11 @@ pub fn single_view(
                         view: v as u32,
                         closing_seen: 2 * seen >= closing.len(),
                         baseline: base,
+                        nearest_good: nearest.map(|n| n.label > 0.5),
+                        nearest_same_object: nearest.map(|n| {
+                            db.entry(n.entry as usize)
+                                .is_some_and(|m| m.object == o as u32)
+                        }),
                     })
                 })
                 .collect::<Result<_, ExperimentError>>()?;

@@ -33,6 +33,44 @@ pub struct Group {
     pub hybrid: Summary,
     /// The errors at threshold 0.9 per quality-metric bin.
     pub by_energy: Vec<EnergyBin>,
+    /// How often the nearest neighbour alone has the wrong label.
+    pub nearest: NearestNeighbours,
+}
+
+/// The labels of the queries' nearest neighbours: the single nearest weighs most in the
+/// score (weight 1), so a good grasp whose nearest neighbour is bad almost never reaches
+/// 0.9. These shares bound how sharp the scores of a database can be.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct NearestNeighbours {
+    /// Share of the matched good grasps whose nearest neighbour is bad.
+    pub good_with_bad_nearest: Option<f64>,
+    /// Of those, the share whose nearest neighbour is a grasp of another object.
+    pub of_which_other_object: Option<f64>,
+    /// Share of the matched bad grasps whose nearest neighbour is good.
+    pub bad_with_good_nearest: Option<f64>,
+}
+
+/// The nearest-neighbour shares of `records` (those without a match are not counted).
+pub fn nearest_neighbours(records: &[&Record]) -> NearestNeighbours {
+    let share = |n: usize, of: usize| (of > 0).then(|| n as f64 / of as f64);
+    let matched = |good: bool| {
+        records
+            .iter()
+            .filter(move |r| r.good == good)
+            .filter_map(|r| Some((r.nearest_good?, r.nearest_same_object?)))
+    };
+    let good = matched(true).count();
+    let wrong: Vec<bool> = matched(true)
+        .filter(|&(g, _)| !g)
+        .map(|(_, same)| same)
+        .collect();
+    let bad = matched(false).count();
+    let bad_wrong = matched(false).filter(|&(g, _)| g).count();
+    NearestNeighbours {
+        good_with_bad_nearest: share(wrong.len(), good),
+        of_which_other_object: share(wrong.iter().filter(|&&same| !same).count(), wrong.len()),
+        bad_with_good_nearest: share(bad_wrong, bad),
+    }
 }
 
 /// The grasps of one quality-metric (energy) bin and how they fare at threshold 0.9: where
@@ -110,6 +148,7 @@ pub fn group(name: &str, records: &[&Record]) -> Group {
         baseline: summarise(&base),
         hybrid: summarise(&hybrid),
         by_energy: energy_bins(records),
+        nearest: nearest_neighbours(records),
         no_match: records
             .iter()
             .filter(|r| r.status == graspmatch_core::Status::NoMatch)
@@ -251,6 +290,30 @@ pub fn energy_markdown(reports: &[Report]) -> String {
     s
 }
 
+/// Per experiment and group, how often the nearest neighbour has the wrong label.
+pub fn nearest_markdown(reports: &[Report]) -> String {
+    let mut s = String::from(
+        "## Nearest neighbours\n\nThe nearest neighbour weighs most in the score: a good grasp whose nearest neighbour is bad rarely reaches 0.9.\n\n| experiment | group | good grasps with a bad nearest | of which another object's | bad grasps with a good nearest |\n|---|---|---:|---:|---:|\n",
+    );
+    let p = |x: Option<f64>| x.map_or("–".into(), pct);
+    for r in reports {
+        for g in &r.groups {
+            let n = &g.nearest;
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} |",
+                r.experiment,
+                g.name,
+                p(n.good_with_bad_nearest),
+                p(n.of_which_other_object),
+                p(n.bad_with_good_nearest),
+            );
+        }
+    }
+    s.push('\n');
+    s
+}
+
 /// Writes `NAME.json` (every figure and record) and `NAME.md` (the summary) for `reports`
 /// into `dir`, atomically.
 pub fn write_reports(
@@ -274,6 +337,7 @@ pub fn write_reports(
         let _ = writeln!(md, "![{}]({name}.png)\n", r.experiment);
     }
     md.push_str(&energy_markdown(reports));
+    md.push_str(&nearest_markdown(reports));
     md.push_str(extra_markdown);
     write_atomic(&dir.join(format!("{name}.md")), md.as_bytes())
 }

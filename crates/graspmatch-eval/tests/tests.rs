@@ -123,6 +123,8 @@ fn errors_by_energy_bin_count_by_hand() {
         view: 0,
         closing_seen: true,
         baseline: 0.5,
+        nearest_good: None,
+        nearest_same_object: None,
     };
     let records = [
         r(-1.0, false, 0.95), // colliding, kept
@@ -155,4 +157,47 @@ fn errors_by_energy_bin_count_by_hand() {
         (1, Some(0.0))
     );
     assert_eq!(bins.iter().map(|b| b.grasps).sum::<usize>(), records.len());
+}
+
+#[test]
+fn nearest_neighbour_shares_count_by_hand() {
+    use graspmatch_eval::experiments::Record;
+    use graspmatch_eval::report::nearest_neighbours;
+    let r = |good: bool, nearest: Option<(bool, bool)>| Record {
+        entry: 0,
+        object: 0,
+        quality: if good { 1.0 } else { 50.0 },
+        good,
+        score: 0.5,
+        status: graspmatch_core::Status::Matched,
+        known_fraction: 1.0,
+        view: 0,
+        closing_seen: true,
+        baseline: 0.5,
+        nearest_good: nearest.map(|n| n.0),
+        nearest_same_object: nearest.map(|n| n.1),
+    };
+    let records = [
+        r(true, Some((true, true))),
+        r(true, Some((false, false))), // wrong, another object
+        r(true, Some((false, true))),  // wrong, same object
+        r(true, Some((true, false))),
+        r(true, None), // no match: not counted
+        r(false, Some((false, true))),
+        r(false, Some((true, false))), // wrong
+    ];
+    let refs: Vec<&Record> = records.iter().collect();
+    let n = nearest_neighbours(&refs);
+    assert_eq!(n.good_with_bad_nearest, Some(0.5));
+    assert_eq!(n.of_which_other_object, Some(0.5));
+    assert_eq!(n.bad_with_good_nearest, Some(0.5));
+    let none = nearest_neighbours(&refs[4..5]);
+    assert_eq!(
+        (
+            none.good_with_bad_nearest,
+            none.of_which_other_object,
+            none.bad_with_good_nearest
+        ),
+        (None, None, None)
+    );
 }
