@@ -23,6 +23,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::CoreError;
+use crate::score::NeighbourWeight;
 use crate::spec::GridSpec;
 
 /// The parameters of one resolution level.
@@ -91,6 +92,9 @@ pub struct MatchConfig {
     /// Which symmetric copies of the query are matched too, each entry at the nearest of
     /// its distances to them. Off in the paper's preset.
     pub symmetry: Symmetry,
+    /// How a neighbour's distance becomes its weight in the score (the paper's eq. 3 by
+    /// default).
+    pub neighbour_weight: NeighbourWeight,
 }
 
 /// Symmetric copies of a query that match the same database grasps.
@@ -158,6 +162,7 @@ impl MatchConfig {
             rank_by: RankBy::RunningDistance,
             fallback_score: 0.5,
             symmetry: Symmetry::None,
+            neighbour_weight: NeighbourWeight::Paper,
         }
     }
 
@@ -199,14 +204,28 @@ impl MatchConfig {
         c
     }
 
+    /// [`relaxed_symmetric`](Self::relaxed_symmetric) with a sharp neighbour weight,
+    /// [`NeighbourWeight::Exponential`] of scale 2.5: a neighbour 2.5 farther than the nearest
+    /// (about three mismatching finest cells in the gripper) weighs 1/e of it. For dense,
+    /// planner-style databases (`build-db --refine-steps`), whose grasps have near
+    /// duplicates that decide their label; on sampled databases the paper's weight ranks
+    /// as well and is better calibrated at 0.9 (README, "Experiments").
+    pub fn relaxed_symmetric_sharp() -> Self {
+        Self {
+            neighbour_weight: NeighbourWeight::Exponential { scale: 2.5 },
+            ..Self::relaxed_symmetric()
+        }
+    }
+
     /// The preset named `name` (`zhang2011`, `zhang2011-20cm`, `relaxed`,
-    /// `relaxed-symmetric`).
+    /// `relaxed-symmetric`, `relaxed-symmetric-sharp`).
     pub fn preset(name: &str) -> Option<Self> {
         match name {
             "zhang2011" => Some(Self::zhang2011()),
             "zhang2011-20cm" => Some(Self::zhang2011_20cm()),
             "relaxed" => Some(Self::relaxed()),
             "relaxed-symmetric" => Some(Self::relaxed_symmetric()),
+            "relaxed-symmetric-sharp" => Some(Self::relaxed_symmetric_sharp()),
             _ => None,
         }
     }
@@ -218,6 +237,7 @@ impl MatchConfig {
             "zhang2011-20cm",
             "relaxed",
             "relaxed-symmetric",
+            "relaxed-symmetric-sharp",
         ]
     }
 
@@ -249,6 +269,13 @@ impl MatchConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(format!("{what} must be >= 0, got {v}"));
             }
+        }
+        if let NeighbourWeight::Exponential { scale } = self.neighbour_weight
+            && !(scale.is_finite() && scale > 0.0)
+        {
+            return bad(format!(
+                "neighbour_weight: scale must be finite and > 0, got {scale}"
+            ));
         }
         if !(0.0..=1.0).contains(&self.fallback_score) {
             return bad(format!(

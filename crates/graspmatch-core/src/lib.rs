@@ -62,4 +62,5 @@ pub use grid::{TriGrid, words_for};
 pub use gripper::{Aabb, Gripper, GripperBoxes, GripperMask};
 pub use matcher::{Evaluation, MatchMode, Matcher, Neighbour, Status};
 pub use pyramid::Pyramid;
+pub use score::NeighbourWeight;
 pub use spec::GridSpec;

@@ -26,7 +26,7 @@ use crate::distance::{Kernel, LevelCost, WordMask};
 use crate::error::CoreError;
 use crate::gripper::{Gripper, GripperMask};
 use crate::pyramid::Pyramid;
-use crate::score::{graspable_score, neighbour_weights};
+use crate::score::graspable_score;
 
 /// How a query is matched.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -324,7 +324,7 @@ impl<'a> Matcher<'a> {
             return Ok(fallback(Status::NoMatch));
         }
         let distances: Vec<f64> = pool.iter().map(|&(_, d)| d).collect();
-        let weights = neighbour_weights(&distances);
+        let weights = self.config.neighbour_weight.weights(&distances);
         let neighbours: Vec<Neighbour> = pool
             .iter()
             .zip(&weights)

@@ -208,3 +208,16 @@ pub fn score(pool: &[(f64, f32)]) -> f64 {
     }
     num / den
 }
+
+/// Eq. 4 with the exponential neighbour weight `exp(−(d − dmin) / scale)`, written out.
+pub fn score_exponential(pool: &[(f64, f32)], scale: f64) -> f64 {
+    let dmin = pool.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
+    let mut num = 0.0;
+    let mut den = 0.0;
+    for &(d, q) in pool {
+        let w = (-(d - dmin) / scale).exp();
+        num += q as f64 * w;
+        den += w;
+    }
+    num / den
+}

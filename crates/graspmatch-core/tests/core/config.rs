@@ -1,6 +1,6 @@
 //! Parameters: presets, TOML, validation.
 
-use graspmatch_core::{LimitTarget, MatchConfig, RankBy};
+use graspmatch_core::{LimitTarget, MatchConfig, NeighbourWeight, RankBy};
 
 #[test]
 fn toml_round_trip_and_partial_files() {
@@ -81,4 +81,39 @@ fn presets() {
     // Parameter files without the field mean no symmetric copies (the paper's matching).
     let old: MatchConfig = toml::from_str("fallback_score = 0.5").expect("parse");
     assert_eq!(old.symmetry, graspmatch_core::Symmetry::None);
+    assert_eq!(old.neighbour_weight, NeighbourWeight::Paper);
+    let sharp = MatchConfig::preset("relaxed-symmetric-sharp").expect("preset");
+    assert_eq!(
+        MatchConfig {
+            neighbour_weight: NeighbourWeight::Paper,
+            ..sharp
+        },
+        MatchConfig::relaxed_symmetric()
+    );
+}
+
+#[test]
+fn neighbour_weight_in_toml() {
+    let c: MatchConfig =
+        toml::from_str("[neighbour_weight]\nkind = \"exponential\"\nscale = 3.0").expect("parse");
+    assert_eq!(
+        c.neighbour_weight,
+        NeighbourWeight::Exponential { scale: 3.0 }
+    );
+    let sharp = MatchConfig::relaxed_symmetric_sharp();
+    let back: MatchConfig =
+        toml::from_str(&toml::to_string(&sharp).expect("serialise")).expect("parse");
+    assert_eq!(back, sharp);
+    let paper: MatchConfig = toml::from_str("[neighbour_weight]\nkind = \"paper\"").expect("parse");
+    assert_eq!(paper.neighbour_weight, NeighbourWeight::Paper);
+    // A kernel without its scale, or an unknown kind, is an error.
+    assert!(toml::from_str::<MatchConfig>("[neighbour_weight]\nkind = \"exponential\"").is_err());
+    assert!(toml::from_str::<MatchConfig>("[neighbour_weight]\nkind = \"gauss\"").is_err());
+    for scale in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let c = MatchConfig {
+            neighbour_weight: NeighbourWeight::Exponential { scale },
+            ..MatchConfig::zhang2011()
+        };
+        assert!(c.validated().is_err(), "scale {scale} accepted");
+    }
 }

@@ -149,6 +149,23 @@ fn neighbour_weight_formula() {
 }
 
 #[test]
+fn exponential_neighbour_weight_formula() {
+    use graspmatch_core::NeighbourWeight;
+    // d = 2, 4, 12 with scale 2: w = exp(0), exp(-1), exp(-5), whatever the spread.
+    let w = NeighbourWeight::Exponential { scale: 2.0 }.weights(&[2.0, 4.0, 12.0]);
+    let want = [1.0, (-1.0f64).exp(), (-5.0f64).exp()];
+    for (a, b) in w.iter().zip(want) {
+        assert!((a - b).abs() < 1e-15, "{w:?}");
+    }
+    // The paper's variant is eq. 3.
+    assert_eq!(
+        NeighbourWeight::Paper.weights(&[2.0, 3.0, 6.0]),
+        neighbour_weights(&[2.0, 3.0, 6.0])
+    );
+    assert!(NeighbourWeight::Paper.weights(&[]).is_empty());
+}
+
+#[test]
 fn score_formula() {
     // Labels 1, 0, 1 with weights 1, 0.5625, 0: S = (1 + 0 + 0) / 1.5625 = 0.64.
     let s = graspable_score([(1.0, 1.0), (0.5625, 0.0), (0.0, 1.0)]).expect("non-empty");

@@ -165,8 +165,12 @@ proptest! {
         keeps in [1usize..30, 1usize..30, 1usize..30, 1usize..30],
         limits in [0.0..800.0f64, 0.0..200.0f64, 0.0..100.0f64, 0.0..40.0f64],
         running: bool, rank_level: bool,
+        sharp in prop::option::of(0.05..50.0f64),
     ) {
-        let config = small_config(keeps, limits, running, rank_level);
+        let mut config = small_config(keeps, limits, running, rank_level);
+        if let Some(scale) = sharp {
+            config.neighbour_weight = graspmatch_core::NeighbourWeight::Exponential { scale };
+        }
         let db = small_setup(&entries, &config);
         let view = db.view();
         let m = Matcher::new(view.clone(), config.clone(), &Gripper::pr2()).expect("matcher");
@@ -180,7 +184,25 @@ proptest! {
             prop_assert!((0.0..=1.0).contains(&e.score));
             if !e.neighbours.is_empty() {
                 let pool: Vec<(f64, f32)> = e.neighbours.iter().map(|n| (n.distance, n.label)).collect();
-                prop_assert!((e.score - reference::score(&pool)).abs() < 1e-12);
+                let want = match sharp {
+                    None => reference::score(&pool),
+                    Some(scale) => reference::score_exponential(&pool, scale),
+                };
+                prop_assert!((e.score - want).abs() < 1e-12);
+                // The nearest neighbour weighs 1, none more, and no farther one more than a
+                // nearer one (the pool is in rank order, which need not be by distance).
+                let nearest = e.neighbours.iter().map(|n| n.distance).fold(f64::INFINITY, f64::min);
+                for a in &e.neighbours {
+                    prop_assert!((0.0..=1.0).contains(&a.weight));
+                    if a.distance == nearest {
+                        prop_assert_eq!(a.weight, 1.0);
+                    }
+                    for b in &e.neighbours {
+                        if a.distance < b.distance {
+                            prop_assert!(a.weight >= b.weight);
+                        }
+                    }
+                }
             }
         }
     }
