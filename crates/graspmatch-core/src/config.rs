@@ -95,6 +95,12 @@ pub struct MatchConfig {
     /// How a neighbour's distance becomes its weight in the score (the paper's eq. 3 by
     /// default).
     pub neighbour_weight: NeighbourWeight,
+    /// Score 0 without matching ([`crate::Status::Collides`]) a query with an occupied
+    /// finest cell in a finger or the palm: the open gripper would hit what was seen. The
+    /// paper suggests it ("some such grasps can be filtered out based on obvious
+    /// collisions between the hand geometry and known points") but did not match so; off
+    /// in its preset.
+    pub collision_veto: bool,
 }
 
 /// Symmetric copies of a query that match the same database grasps.
@@ -163,6 +169,7 @@ impl MatchConfig {
             fallback_score: 0.5,
             symmetry: Symmetry::None,
             neighbour_weight: NeighbourWeight::Paper,
+            collision_veto: false,
         }
     }
 
@@ -213,6 +220,7 @@ impl MatchConfig {
     pub fn relaxed_symmetric_sharp() -> Self {
         Self {
             neighbour_weight: NeighbourWeight::Exponential { scale: 2.5 },
+            collision_veto: true,
             ..Self::relaxed_symmetric()
         }
     }

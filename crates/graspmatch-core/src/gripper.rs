@@ -84,6 +84,13 @@ impl GripperBoxes {
     pub fn contains(&self, p: [f32; 3]) -> bool {
         self.all().iter().any(|b| b.contains(p))
     }
+
+    /// True when `p` is in a finger or the palm and not in the closing region: where the
+    /// open gripper itself is, so that anything there collides with it.
+    pub fn body_contains(&self, p: [f32; 3]) -> bool {
+        !self.closing_region.contains(p)
+            && (self.palm.contains(p) || self.fingers.iter().any(|f| f.contains(p)))
+    }
 }
 
 impl Gripper {

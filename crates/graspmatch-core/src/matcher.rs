@@ -50,6 +50,9 @@ pub enum Status {
     AllUnknown,
     /// No database grid was within the limits: scored `fallback_score` (0.5).
     NoMatch,
+    /// An occupied cell lies in a finger or the palm, so the open gripper collides with
+    /// what was seen: scored 0 without matching (only with `MatchConfig::collision_veto`).
+    Collides,
 }
 
 /// One database grid in a query's neighbour pool.
@@ -182,6 +185,8 @@ pub struct Matcher<'a> {
     db: DatabaseView<'a>,
     config: MatchConfig,
     mask: GripperMask,
+    /// Finest-level cells in a finger or the palm (one bit per cell), for the collision veto.
+    body: Vec<u64>,
     costs: Vec<LevelCost>,
     kernel: Kernel,
 }
@@ -209,6 +214,7 @@ impl<'a> Matcher<'a> {
             )));
         }
         let mask = GripperMask::new(&spec, gripper);
+        let body = body_bits(&spec, gripper);
         let costs = config
             .levels
             .iter()
@@ -227,6 +233,7 @@ impl<'a> Matcher<'a> {
             db,
             config,
             mask,
+            body,
             costs,
             kernel: Kernel::detect(),
         })
@@ -307,6 +314,14 @@ impl<'a> Matcher<'a> {
         if q.levels().iter().all(|g| g.is_all_unknown()) {
             return Ok(fallback(Status::AllUnknown));
         }
+        if self.config.collision_veto && self.collides(q) {
+            return Ok(Evaluation {
+                score: 0.0,
+                status: Status::Collides,
+                known_fraction,
+                neighbours: Vec::new(),
+            });
+        }
         let pool = match mode {
             MatchMode::Pruned => self.pruned_pool_excluding(q, excluded),
             MatchMode::Exhaustive => {
@@ -343,6 +358,16 @@ impl<'a> Matcher<'a> {
             known_fraction,
             neighbours,
         })
+    }
+
+    /// True when an occupied finest cell of `q` lies in a finger or the palm (the test of
+    /// [`MatchConfig::collision_veto`](crate::MatchConfig::collision_veto)).
+    pub fn collides(&self, q: &Pyramid) -> bool {
+        q.finest()
+            .occupied_words()
+            .iter()
+            .zip(&self.body)
+            .any(|(o, b)| o & b != 0)
     }
 
     /// Scores many queries in parallel (rayon); each query is matched on one thread, so the
@@ -532,4 +557,22 @@ fn bound_on_b(limit: f64, running: f64, w: f64) -> f64 {
     } else {
         -1.0
     }
+}
+
+/// One bit per finest cell of `spec` whose centre is in a finger or the palm of `gripper`.
+fn body_bits(spec: &crate::GridSpec, gripper: &Gripper) -> Vec<u64> {
+    let n = spec.finest();
+    let boxes = gripper.boxes();
+    let mut bits = vec![0u64; crate::words_for(n)];
+    for k in 0..n {
+        for j in 0..n {
+            for i in 0..n {
+                if boxes.body_contains(spec.cell_centre(0, [i, j, k])) {
+                    let idx = i + n * (j + n * k);
+                    bits[idx / 64] |= 1 << (idx % 64);
+                }
+            }
+        }
+    }
+    bits
 }

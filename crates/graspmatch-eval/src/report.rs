@@ -27,6 +27,8 @@ pub struct Group {
     pub no_match: usize,
     /// Queries scored `all_unknown`.
     pub all_unknown: usize,
+    /// Queries scored 0 by the collision veto (`collides`).
+    pub collides: usize,
     /// The database-free baseline's figures on the same grasps.
     pub baseline: Summary,
     /// The hybrid score's (mean of matching and baseline) figures on the same grasps.
@@ -156,6 +158,10 @@ pub fn group(name: &str, records: &[&Record]) -> Group {
         all_unknown: records
             .iter()
             .filter(|r| r.status == graspmatch_core::Status::AllUnknown)
+            .count(),
+        collides: records
+            .iter()
+            .filter(|r| r.status == graspmatch_core::Status::Collides)
             .count(),
     }
 }

@@ -89,7 +89,8 @@ pub struct ScoreRecord {
     /// The database-free baseline's score of the same grid, in [0, 1].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub baseline: Option<f64>,
-    /// `matched`, `all_unknown` or `no_match`.
+    /// `matched`, `all_unknown`, `no_match`, or `collides` (only with the collision veto,
+    /// e.g. `--preset relaxed-symmetric-sharp`: score 0).
     pub status: graspmatch_core::Status,
     /// Fraction of the grid's finest cells that are known.
     pub known_fraction: f64,

@@ -82,10 +82,12 @@ fn presets() {
     let old: MatchConfig = toml::from_str("fallback_score = 0.5").expect("parse");
     assert_eq!(old.symmetry, graspmatch_core::Symmetry::None);
     assert_eq!(old.neighbour_weight, NeighbourWeight::Paper);
+    assert!(!old.collision_veto);
     let sharp = MatchConfig::preset("relaxed-symmetric-sharp").expect("preset");
     assert_eq!(
         MatchConfig {
             neighbour_weight: NeighbourWeight::Paper,
+            collision_veto: false,
             ..sharp
         },
         MatchConfig::relaxed_symmetric()

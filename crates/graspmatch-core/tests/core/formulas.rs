@@ -303,3 +303,45 @@ fn pruning_limits_and_keeps_by_hand() {
         vec![0, 1, 2]
     );
 }
+
+#[test]
+fn collision_veto_scores_zero_only_for_cells_in_a_finger_or_the_palm() {
+    let (spec, _) = spec_and_mask();
+    let n = spec.finest();
+    let boxes = Gripper::pr2().boxes();
+    let first = |f: &dyn Fn([f32; 3]) -> bool| {
+        (0..n * n * n)
+            .find(|&idx| f(spec.cell_centre(0, [idx % n, (idx / n) % n, idx / (n * n)])))
+            .expect("such a cell")
+    };
+    let finger = first(&|c| boxes.fingers[1].contains(c) && boxes.body_contains(c));
+    let palm = first(&|c| boxes.palm.contains(c) && boxes.body_contains(c));
+    let closing = first(&|c| boxes.closing_region.contains(c));
+    let mut db = GridDatabase::new(spec.clone());
+    db.push(&pyramid(&spec, TriGrid::empty(n)), 1.0)
+        .expect("push");
+    let with_cell = |idx: usize| {
+        let mut g = TriGrid::empty(n);
+        g.set_linear(idx, Cell::Occupied);
+        pyramid(&spec, g)
+    };
+    let veto = MatchConfig {
+        collision_veto: true,
+        ..MatchConfig::zhang2011()
+    };
+    let m = Matcher::new(db.view(), veto, &Gripper::pr2()).expect("matcher");
+    for idx in [finger, palm] {
+        let e = m.evaluate(&with_cell(idx)).expect("eval");
+        assert_eq!((e.status, e.score), (Status::Collides, 0.0));
+        assert!(e.neighbours.is_empty());
+    }
+    // Something between the fingers is what a grasp holds: matched as usual.
+    let e = m.evaluate(&with_cell(closing)).expect("eval");
+    assert_eq!((e.status, e.score), (Status::Matched, 1.0));
+    // Without the veto (the paper's matching) the finger cell is matched too.
+    let plain = Matcher::new(db.view(), MatchConfig::zhang2011(), &Gripper::pr2()).expect("m");
+    assert_eq!(
+        plain.evaluate(&with_cell(finger)).expect("eval").status,
+        Status::Matched
+    );
+}
