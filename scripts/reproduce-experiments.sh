@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Rebuilds the YCB database at the paper's size, with physics-checked labels beside the
 # metric's, and reruns every experiment, writing the reports and plots that README.md shows
-# into docs/results/. Takes about 35 minutes on the project's 2-core machine (the physics
+# into docs/results/. Takes about 55 minutes on the project's 2-core machine (the physics
 # trials are 13 of them).
 #   scripts/reproduce-experiments.sh [MESH_FOLDER]   (default: ../shared/data/ycb)
 set -euo pipefail
@@ -47,5 +47,19 @@ fi
 $BIN experiment ideal --db "$REFINED" --preset relaxed-symmetric --out-dir "$OUT/refined"
 $BIN experiment single-view --db "$REFINED" --objects "$YCB" --preset relaxed-symmetric --out-dir "$OUT/refined"
 $BIN experiment ideal --db "$REFINED" --queries "$DB" --preset relaxed-symmetric --out-dir "$OUT/refined-judging-sampled"
+# The paper's protocol (IV.A) on a database built as the paper's was: free-floating objects,
+# every good grasp optimised downhill as a planner's are (1024 steps), the bad ones spread
+# over 10-100 and colliding; its own grasps as queries, matched with the sharp neighbour
+# weight and the collision veto. Then the same database judging sampled grasps, and the
+# sampled free-floating database under the same matching (docs/experiments.md).
+PAPERDB=target/experiments/ycb-paper-protocol.gmdb
+if [[ "${REUSE_DB:-0}" != 1 || ! -f "$PAPERDB" ]]; then
+  $BIN build-db --objects "$YCB" --out "$PAPERDB" --good 150 --bad 170 --colliding 20 --max-candidates 8000 \
+    --no-support-plane --refine-steps 1024 | tail -3
+fi
+$BIN experiment ideal --db "$PAPERDB" --preset relaxed-symmetric-sharp --out-dir "$OUT/paper-protocol"
+$BIN experiment ideal --db "$PAPERDB" --queries "$FREE" --preset relaxed-symmetric-sharp \
+  --out-dir "$OUT/paper-protocol-judging-sampled"
+$BIN experiment ideal --db "$FREE" --preset relaxed-symmetric-sharp --out-dir "$OUT/free-floating-sharp"
 # The records and the SVG scatter plots are large; the summaries and PNGs are what is kept.
 find "$OUT" \( -name 'ideal.json' -o -name 'single-view.json' -o -name '*.svg' \) -delete

@@ -98,8 +98,8 @@ pub struct MatchConfig {
     /// Score 0 without matching ([`crate::Status::Collides`]) a query with an occupied
     /// finest cell in a finger or the palm: the open gripper would hit what was seen. The
     /// paper suggests it ("some such grasps can be filtered out based on obvious
-    /// collisions between the hand geometry and known points") but did not match so; off
-    /// in its preset.
+    /// collisions between the hand geometry and known points") but did not match so: off
+    /// in its presets, on in the `relaxed` ones.
     pub collision_veto: bool,
 }
 
@@ -186,13 +186,15 @@ impl MatchConfig {
     /// 20: measured on the YCB databases graspmatch builds (a few hundred sampled grasps per
     /// object, far less clustered than the paper's planner output), the paper's limits
     /// leave most queries with no match at all; these keep nearly every query matched and
-    /// score best (README, "Experiments").
+    /// score best (README, "Experiments"). With the collision veto, which the paper
+    /// suggests: a query whose open gripper hits an occupied cell scores 0.
     pub fn relaxed() -> Self {
         let mut c = Self::zhang2011();
         for l in &mut c.levels {
             l.limit *= 8.0;
         }
         c.levels[0].keep = 20;
+        c.collision_veto = true;
         c
     }
 
@@ -215,12 +217,11 @@ impl MatchConfig {
     /// [`NeighbourWeight::Exponential`] of scale 2.5: a neighbour 2.5 farther than the nearest
     /// (about three mismatching finest cells in the gripper) weighs 1/e of it. For dense,
     /// planner-style databases (`build-db --refine-steps`), whose grasps have near
-    /// duplicates that decide their label; on sampled databases the paper's weight ranks
-    /// as well and is better calibrated at 0.9 (README, "Experiments").
+    /// duplicates that decide their label; on sampled databases the paper's weight is
+    /// better on single views and better calibrated at 0.9 (docs/experiments.md).
     pub fn relaxed_symmetric_sharp() -> Self {
         Self {
             neighbour_weight: NeighbourWeight::Exponential { scale: 2.5 },
-            collision_veto: true,
             ..Self::relaxed_symmetric()
         }
     }

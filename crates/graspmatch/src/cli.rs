@@ -358,11 +358,11 @@ pub struct ScanArgs {
 #[derive(Debug, Args, Clone)]
 pub struct ParamsSource {
     /// A preset: zhang2011 (the paper's, the default), zhang2011-20cm, relaxed (8× looser
-    /// limits, a pool of 20), relaxed-symmetric (relaxed, also matching each query's half
-    /// turn and mirror images: the most accurate on sampled databases, 4× the matching
-    /// cost), or relaxed-symmetric-sharp (that with a sharp neighbour weight and a score of
-    /// 0 for grasps whose open gripper hits an occupied cell: for planner-style databases
-    /// built with --refine-steps); see README.
+    /// limits, a pool of 20, and a score of 0 for grasps whose open gripper hits an occupied
+    /// cell), relaxed-symmetric (relaxed, also matching each query's half turn and mirror
+    /// images: the most accurate on sampled databases, 4× the matching cost), or
+    /// relaxed-symmetric-sharp (that with a sharp neighbour weight: for planner-style
+    /// databases built with --refine-steps); see README.
     #[arg(long, conflicts_with = "params")]
     pub preset: Option<String>,
     /// A TOML file of matching parameters; unset fields keep the zhang2011 values.

@@ -171,6 +171,32 @@ fn evaluate_scores_every_grasp_in_order_from_depth_or_cloud() {
     }
     // The grasp under the table sees nothing: the baseline, like matching, says 0.5.
     assert_eq!(v["scores"][1]["baseline"].as_f64(), Some(0.5));
+    // With the collision veto, a grasp whose palm sits 4 mm into the box's seen top face
+    // (the box lies 4 cm high) scores 0 as `collides`; the others are unchanged in kind.
+    let into = grasps_file(
+        &scan,
+        r#"{"frame": "world", "grasps": [
+  {"id": "into-top", "position": [0.0, 0.0, 0.015], "orientation": [0.0, 0.70710678, 0.0, 0.70710678]},
+  {"id": "below-table", "position": [0.0, 0.0, -0.4], "orientation": [0, 0, 0, 1]},
+  {"id": "air", "position": [0.3, 0.3, 0.3], "orientation": [0, 0, 0, 1]}
+]}"#,
+    );
+    let mut vargs: Vec<String> = ["evaluate", "--db", s(&db), "--grasps", s(&into)]
+        .map(String::from)
+        .to_vec();
+    vargs.extend(depth.iter().cloned());
+    vargs.extend(["--preset", "relaxed-symmetric-sharp"].map(String::from));
+    let va: Vec<&str> = vargs.iter().map(String::as_str).collect();
+    let vetoed: serde_json::Value = serde_json::from_str(&ok(&graspmatch(&va))).expect("json");
+    assert_eq!(vetoed["scores"][0]["status"], "collides", "{vetoed}");
+    assert_eq!(vetoed["scores"][0]["score"], 0.0);
+    assert_eq!(vetoed["scores"][1]["status"], "all_unknown");
+    assert_ne!(vetoed["scores"][2]["status"], "collides");
+    // The paper's matching does not veto it.
+    let plain_args: Vec<&str> = va[..va.len() - 2].to_vec();
+    let plain: serde_json::Value =
+        serde_json::from_str(&ok(&graspmatch(&plain_args))).expect("json");
+    assert_ne!(plain["scores"][0]["status"], "collides");
 }
 
 #[test]

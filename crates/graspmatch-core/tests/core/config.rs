@@ -83,11 +83,11 @@ fn presets() {
     assert_eq!(old.symmetry, graspmatch_core::Symmetry::None);
     assert_eq!(old.neighbour_weight, NeighbourWeight::Paper);
     assert!(!old.collision_veto);
+    assert!(!MatchConfig::zhang2011().collision_veto && MatchConfig::relaxed().collision_veto);
     let sharp = MatchConfig::preset("relaxed-symmetric-sharp").expect("preset");
     assert_eq!(
         MatchConfig {
             neighbour_weight: NeighbourWeight::Paper,
-            collision_veto: false,
             ..sharp
         },
         MatchConfig::relaxed_symmetric()
