@@ -95,12 +95,18 @@ pub struct MatchConfig {
     /// How a neighbour's distance becomes its weight in the score (the paper's eq. 3 by
     /// default).
     pub neighbour_weight: NeighbourWeight,
-    /// Score 0 without matching ([`crate::Status::Collides`]) a query with an occupied
-    /// finest cell in a finger or the palm: the open gripper would hit what was seen. The
+    /// Score 0 without matching ([`crate::Status::Collides`]) a query with occupied finest
+    /// cells (`collision_veto_cells` of them) in a finger or the palm: the open gripper would
+    /// hit what was seen. The
     /// paper suggests it ("some such grasps can be filtered out based on obvious
     /// collisions between the hand geometry and known points") but did not match so: off
     /// in its presets, on in the `relaxed` ones.
     pub collision_veto: bool,
+    /// How many occupied finest cells in a finger or the palm the veto needs (at least 1).
+    /// The default, 4, lets a few cells of sensor noise at a surface the palm or a pad
+    /// nearly touches pass: on YCB single views it scores better than 1 (closing region
+    /// seen 0.857 -> 0.867) and ideal grids are unchanged (docs/experiments.md).
+    pub collision_veto_cells: u32,
 }
 
 /// Symmetric copies of a query that match the same database grasps.
@@ -170,6 +176,7 @@ impl MatchConfig {
             symmetry: Symmetry::None,
             neighbour_weight: NeighbourWeight::Paper,
             collision_veto: false,
+            collision_veto_cells: 4,
         }
     }
 
@@ -278,6 +285,9 @@ impl MatchConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(format!("{what} must be >= 0, got {v}"));
             }
+        }
+        if self.collision_veto_cells == 0 {
+            return bad("collision_veto_cells must be at least 1".into());
         }
         if let NeighbourWeight::Exponential { scale } = self.neighbour_weight
             && !(scale.is_finite() && scale > 0.0)

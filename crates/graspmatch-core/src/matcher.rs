@@ -50,8 +50,8 @@ pub enum Status {
     AllUnknown,
     /// No database grid was within the limits: scored `fallback_score` (0.5).
     NoMatch,
-    /// An occupied cell lies in a finger or the palm, so the open gripper collides with
-    /// what was seen: scored 0 without matching (only with `MatchConfig::collision_veto`).
+    /// Occupied cells lie in a finger or the palm, so the open gripper collides with what
+    /// was seen: scored 0 without matching (only with `MatchConfig::collision_veto`).
     Collides,
 }
 
@@ -360,14 +360,19 @@ impl<'a> Matcher<'a> {
         })
     }
 
-    /// True when an occupied finest cell of `q` lies in a finger or the palm (the test of
+    /// True when at least `collision_veto_cells` occupied finest cells of `q` lie in a
+    /// finger or the palm (the test of
     /// [`MatchConfig::collision_veto`](crate::MatchConfig::collision_veto)).
     pub fn collides(&self, q: &Pyramid) -> bool {
-        q.finest()
-            .occupied_words()
-            .iter()
-            .zip(&self.body)
-            .any(|(o, b)| o & b != 0)
+        let need = self.config.collision_veto_cells;
+        let mut found = 0u32;
+        for (o, b) in q.finest().occupied_words().iter().zip(&self.body) {
+            found += (o & b).count_ones();
+            if found >= need {
+                return true;
+            }
+        }
+        false
     }
 
     /// Scores many queries in parallel (rayon); each query is matched on one thread, so the

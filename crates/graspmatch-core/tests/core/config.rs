@@ -111,6 +111,11 @@ fn neighbour_weight_in_toml() {
     // A kernel without its scale, or an unknown kind, is an error.
     assert!(toml::from_str::<MatchConfig>("[neighbour_weight]\nkind = \"exponential\"").is_err());
     assert!(toml::from_str::<MatchConfig>("[neighbour_weight]\nkind = \"gauss\"").is_err());
+    let none = MatchConfig {
+        collision_veto_cells: 0,
+        ..MatchConfig::relaxed()
+    };
+    assert!(none.validated().is_err());
     for scale in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         let c = MatchConfig {
             neighbour_weight: NeighbourWeight::Exponential { scale },

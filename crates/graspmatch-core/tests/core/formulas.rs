@@ -327,9 +327,10 @@ fn collision_veto_scores_zero_only_for_cells_in_a_finger_or_the_palm() {
     };
     let veto = MatchConfig {
         collision_veto: true,
+        collision_veto_cells: 1,
         ..MatchConfig::zhang2011()
     };
-    let m = Matcher::new(db.view(), veto, &Gripper::pr2()).expect("matcher");
+    let m = Matcher::new(db.view(), veto.clone(), &Gripper::pr2()).expect("matcher");
     for idx in [finger, palm] {
         let e = m.evaluate(&with_cell(idx)).expect("eval");
         assert_eq!((e.status, e.score), (Status::Collides, 0.0));
@@ -338,6 +339,33 @@ fn collision_veto_scores_zero_only_for_cells_in_a_finger_or_the_palm() {
     // Something between the fingers is what a grasp holds: matched as usual.
     let e = m.evaluate(&with_cell(closing)).expect("eval");
     assert_eq!((e.status, e.score), (Status::Matched, 1.0));
+    // Needing 4 cells, one is let through (sensor noise) and four in the finger are not.
+    let four = Matcher::new(
+        db.view(),
+        MatchConfig {
+            collision_veto_cells: 4,
+            ..veto
+        },
+        &Gripper::pr2(),
+    )
+    .expect("matcher");
+    assert_eq!(
+        four.evaluate(&with_cell(finger)).expect("eval").status,
+        Status::Matched
+    );
+    let in_finger: Vec<usize> = (0..n * n * n)
+        .filter(|&idx| {
+            let c = spec.cell_centre(0, [idx % n, (idx / n) % n, idx / (n * n)]);
+            boxes.fingers[0].contains(c) && boxes.body_contains(c)
+        })
+        .take(4)
+        .collect();
+    let mut g = TriGrid::empty(n);
+    for &idx in &in_finger {
+        g.set_linear(idx, Cell::Occupied);
+    }
+    let e = four.evaluate(&pyramid(&spec, g)).expect("eval");
+    assert_eq!((e.status, e.score), (Status::Collides, 0.0));
     // Without the veto (the paper's matching) the finger cell is matched too.
     let plain = Matcher::new(db.view(), MatchConfig::zhang2011(), &Gripper::pr2()).expect("m");
     assert_eq!(

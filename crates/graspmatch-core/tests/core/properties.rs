@@ -289,9 +289,10 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
     #[test]
-    fn collision_veto_equals_the_cellwise_test(k in kind(), seed: u64, sparse in 0usize..4) {
+    fn collision_veto_equals_the_cellwise_test(k in kind(), seed: u64, sparse in 0usize..4, need in 1u32..6) {
         let mut config = MatchConfig::zhang2011();
         config.collision_veto = true;
+        config.collision_veto_cells = need;
         let spec = config.spec().expect("spec");
         let n = spec.finest();
         let mut g = grid(n, k, seed);
@@ -299,19 +300,20 @@ proptest! {
         if sparse > 0 {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             g = TriGrid::from_fn(n, |_, _, _| {
-                if rng.random_bool(0.0005 * sparse as f64) { Cell::Occupied } else { Cell::Empty }
+                if rng.random_bool(0.0002 * sparse as f64) { Cell::Occupied } else { Cell::Empty }
             });
         }
         let boxes = Gripper::pr2().boxes();
-        let mut want = false;
+        let mut hits = 0u32;
         for kk in 0..n {
             for j in 0..n {
                 for i in 0..n {
-                    want |= g.get(i, j, kk) == Cell::Occupied
-                        && boxes.body_contains(spec.cell_centre(0, [i, j, kk]));
+                    hits += u32::from(g.get(i, j, kk) == Cell::Occupied
+                        && boxes.body_contains(spec.cell_centre(0, [i, j, kk])));
                 }
             }
         }
+        let want = hits >= need;
         let mut db = GridDatabase::new(spec.clone());
         db.push(&Pyramid::from_finest(&spec, TriGrid::empty(n)).expect("shape"), 1.0).expect("push");
         let m = Matcher::new(db.view(), config, &Gripper::pr2()).expect("matcher");
