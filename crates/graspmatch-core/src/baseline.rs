@@ -35,7 +35,7 @@ impl Baseline {
                     let idx = i + n * (j + n * k);
                     if b.closing_region.contains(c) {
                         closing.push((idx, c[1]));
-                    } else if b.contains(c) {
+                    } else if b.body_contains(c) {
                         body.push(idx);
                     }
                 }

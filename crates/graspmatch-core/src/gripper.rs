@@ -234,21 +234,7 @@ impl GripperMask {
     pub fn new(spec: &GridSpec, gripper: &Gripper) -> Self {
         let boxes = gripper.boxes();
         let levels = (0..spec.level_count())
-            .map(|l| {
-                let n = spec.levels()[l];
-                let mut bits = vec![0u64; words_for(n)];
-                for k in 0..n {
-                    for j in 0..n {
-                        for i in 0..n {
-                            if boxes.contains(spec.cell_centre(l, [i, j, k])) {
-                                let idx = i + n * (j + n * k);
-                                bits[idx / 64] |= 1 << (idx % 64);
-                            }
-                        }
-                    }
-                }
-                WordMask::new(bits)
-            })
+            .map(|l| WordMask::new(cell_bits(spec, l, |c| boxes.contains(c))))
             .collect();
         Self { levels }
     }
@@ -267,4 +253,22 @@ impl GripperMask {
     pub fn contains(&self, level: usize, idx: usize) -> bool {
         self.levels[level].bits()[idx / 64] >> (idx % 64) & 1 == 1
     }
+}
+
+/// One bit per cell of level `level` of `spec` (same indexing as [`crate::TriGrid`]), set
+/// where `inside` holds at the cell's centre (metres, gripper frame).
+pub fn cell_bits(spec: &GridSpec, level: usize, inside: impl Fn([f32; 3]) -> bool) -> Vec<u64> {
+    let n = spec.levels()[level];
+    let mut bits = vec![0u64; words_for(n)];
+    for k in 0..n {
+        for j in 0..n {
+            for i in 0..n {
+                if inside(spec.cell_centre(level, [i, j, k])) {
+                    let idx = i + n * (j + n * k);
+                    bits[idx / 64] |= 1 << (idx % 64);
+                }
+            }
+        }
+    }
+    bits
 }

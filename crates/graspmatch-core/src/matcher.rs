@@ -214,7 +214,8 @@ impl<'a> Matcher<'a> {
             )));
         }
         let mask = GripperMask::new(&spec, gripper);
-        let body = body_bits(&spec, gripper);
+        let boxes = gripper.boxes();
+        let body = crate::gripper::cell_bits(&spec, 0, |c| boxes.body_contains(c));
         let costs = config
             .levels
             .iter()
@@ -562,22 +563,4 @@ fn bound_on_b(limit: f64, running: f64, w: f64) -> f64 {
     } else {
         -1.0
     }
-}
-
-/// One bit per finest cell of `spec` whose centre is in a finger or the palm of `gripper`.
-fn body_bits(spec: &crate::GridSpec, gripper: &Gripper) -> Vec<u64> {
-    let n = spec.finest();
-    let boxes = gripper.boxes();
-    let mut bits = vec![0u64; crate::words_for(n)];
-    for k in 0..n {
-        for j in 0..n {
-            for i in 0..n {
-                if boxes.body_contains(spec.cell_centre(0, [i, j, k])) {
-                    let idx = i + n * (j + n * k);
-                    bits[idx / 64] |= 1 << (idx % 64);
-                }
-            }
-        }
-    }
-    bits
 }
