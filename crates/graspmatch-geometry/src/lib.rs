@@ -4,8 +4,10 @@
 //! poses, the gripper's collision model, antipodal grasp sampling, the grasp quality
 //! metric, and perfect-information voxel grids.
 
+pub mod atomic;
 pub mod dataset;
 pub mod error;
+pub mod generate;
 pub mod mesh;
 pub mod primitives;
 pub mod quality;

@@ -137,7 +137,7 @@ impl Mesh {
         self.transformed(|v| v + offset)
     }
 
-    /// Writes the mesh as binary STL.
+    /// Writes the mesh as binary STL, whole or not at all (a temporary file and a rename).
     pub fn write_stl(&self, path: &Path) -> Result<(), GeometryError> {
         let tris: Vec<stl_io::Triangle> = (0..self.triangles.len())
             .map(|t| {
@@ -153,7 +153,8 @@ impl Mesh {
             path: path.to_path_buf(),
             source,
         };
-        let mut f = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
-        stl_io::write_stl(&mut f, tris.iter()).map_err(io)
+        let mut bytes = Vec::with_capacity(84 + 50 * tris.len());
+        stl_io::write_stl(&mut bytes, tris.iter()).map_err(io)?;
+        crate::atomic::write_atomic(path, &bytes).map_err(io)
     }
 }

@@ -52,6 +52,36 @@ pub enum Command {
     /// Inspect, check or merge database files.
     #[command(subcommand)]
     Db(DbCommand),
+    /// Object meshes for databases: `objects generate` writes procedural household shapes.
+    #[command(subcommand)]
+    Objects(ObjectsCommand),
+}
+
+/// `graspmatch objects ...`.
+#[derive(Debug, Subcommand)]
+pub enum ObjectsCommand {
+    /// Write watertight meshes (binary STL, metres) of household-like shapes: boxes,
+    /// cylinders, balls, capsules, superquadrics, bottles, mugs, bowls, cutlery, markers,
+    /// scissors-like tools, L/T/U brackets and blobs, 2 to 25 cm, with a manifest
+    /// (objects.json: family, density, size, mass). The same seed gives the same files.
+    Generate(GenerateArgs),
+}
+
+/// Arguments of `graspmatch objects generate`.
+#[derive(Debug, Args)]
+pub struct GenerateArgs {
+    /// How many objects (the families take turns).
+    #[arg(long, default_value_t = 100)]
+    pub count: u64,
+    /// Index of the first object: `--first 100 --count 100` continues a set of 100.
+    #[arg(long, default_value_t = 0)]
+    pub first: u64,
+    /// Seed of the whole set.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The folder to write into (made if missing).
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// Arguments of `graspmatch build-db`.

@@ -12,6 +12,7 @@ mod experiment;
 mod grasps_io;
 mod grid_cmd;
 mod gripper_arg;
+mod objects_cmd;
 mod params;
 mod physics_labels;
 mod plan_cmd;
@@ -97,6 +98,7 @@ fn run(cli: cli::Cli) -> anyhow::Result<()> {
         cli::Command::Params(args) => params::print(args),
         cli::Command::BuildDb(args) => build_db::run(args),
         cli::Command::Db(cmd) => db_cmd::run(cmd),
+        cli::Command::Objects(cli::ObjectsCommand::Generate(args)) => objects_cmd::generate(args),
         cli::Command::Render(args) => render_cmd::run(args),
         cli::Command::Experiment(cmd) => experiment::run(cmd),
         cli::Command::Demo(args) => experiment::demo(args),

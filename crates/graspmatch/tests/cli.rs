@@ -135,3 +135,50 @@ fn bench_plan_json_prints_stage_times() {
         assert!(v["candidates_scored"].as_u64().is_some_and(|n| n > 0));
     }
 }
+
+#[test]
+fn objects_generate_is_deterministic_and_writes_a_manifest() {
+    let base = std::env::temp_dir().join(format!("graspmatch-gen-{}", std::process::id()));
+    let (a, b) = (base.join("a"), base.join("b"));
+    for dir in [&a, &b] {
+        let o = graspmatch(&[
+            "objects",
+            "generate",
+            "--count",
+            "4",
+            "--first",
+            "5",
+            "--seed",
+            "3",
+            "--out",
+            dir.to_str().expect("utf-8 path"),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let names = [
+        "gen_00005_bottle.stl",
+        "gen_00006_mug.stl",
+        "gen_00007_bowl.stl",
+        "gen_00008_cutlery.stl",
+    ];
+    for name in names {
+        let x = std::fs::read(a.join(name)).expect(name);
+        assert!(x.len() > 84 + 50 * 1000, "{name}: {} bytes", x.len());
+        assert_eq!(x, std::fs::read(b.join(name)).expect(name), "{name}");
+    }
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("objects.json")).expect("manifest"))
+            .expect("json");
+    assert_eq!(manifest.as_array().map(Vec::len), Some(4));
+    assert_eq!(manifest[1]["family"], "mug");
+    let o = graspmatch(&[
+        "objects",
+        "generate",
+        "--count",
+        "0",
+        "--out",
+        a.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(&base);
+}
