@@ -37,6 +37,9 @@ pub enum ExperimentError {
     /// The database file.
     #[error(transparent)]
     Db(#[from] graspmatch_db::DbError),
+    /// Anything else, said in full (physics set-up of a named object, ...).
+    #[error("{0}")]
+    Other(String),
 }
 
 /// Which grasps are left out of the database when a grasp is scored.

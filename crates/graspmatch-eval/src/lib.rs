@@ -6,6 +6,7 @@
 /// The database-free baseline scorer (in the core library, so that queries can use it).
 pub use graspmatch_core::baseline;
 pub mod experiments;
+pub mod generalisation;
 pub mod labels;
 pub mod metrics;
 pub mod plots;

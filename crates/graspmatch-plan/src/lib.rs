@@ -11,4 +11,6 @@ pub mod index;
 pub mod planner;
 pub mod scene;
 
-pub use planner::{Plan, PlanError, PlanParams, PlanScore, PlannedGrasp, plan};
+pub use planner::{
+    Candidates, Plan, PlanError, PlanParams, PlanScore, PlannedGrasp, candidates, plan,
+};

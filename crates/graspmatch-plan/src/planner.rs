@@ -200,13 +200,101 @@ pub fn rejected(
     hit || inside < min_closing
 }
 
-/// Plans grasps from `obs` with `matcher` (whose gripper is `gripper`).
+/// The candidates the planner scores: collision-free grasps on the observed objects,
+/// with their grids.
+#[derive(Debug, Clone)]
+pub struct Candidates {
+    /// Each candidate's object cluster (0 = largest) and `world_from_gripper`.
+    pub grasps: Vec<(usize, Pose)>,
+    /// Each candidate's grid pyramid, extracted from the observations.
+    pub pyramids: Vec<Pyramid>,
+    /// The support plane, if one was found.
+    pub plane: Option<Plane>,
+    /// Object clusters found (point counts, largest first).
+    pub clusters: Vec<usize>,
+    /// Segmentation, sampling and extraction times (matching is zero).
+    pub timings: PlanTimings,
+}
+
+/// Plans grasps from `obs` with `matcher` (whose gripper is `gripper`): [`candidates`],
+/// scored, ranked and with near-duplicates suppressed.
 pub fn plan(
     obs: &Observations,
     matcher: &Matcher<'_>,
     gripper: &Gripper,
     params: &PlanParams,
 ) -> Result<Plan, PlanError> {
+    let spec = matcher.database().spec().clone();
+    let Candidates {
+        grasps: cands,
+        pyramids,
+        plane,
+        clusters: objs,
+        mut timings,
+    } = candidates(obs, &spec, gripper, params)?;
+    let t = Instant::now();
+    let evals = matcher.evaluate_many(&pyramids, MatchMode::Pruned)?;
+    let baseline = graspmatch_core::Baseline::new(&spec, gripper);
+    let base: Vec<f64> = pyramids
+        .iter()
+        .map(|p| baseline.score(p.finest()))
+        .collect();
+    let ranked: Vec<f64> = evals
+        .iter()
+        .zip(&base)
+        .map(|(e, &b)| match params.score {
+            PlanScore::Matching => e.score,
+            PlanScore::Hybrid => graspmatch_core::hybrid_score(e.score, b),
+        })
+        .collect();
+    timings.matching = t.elapsed();
+
+    let mut order: Vec<usize> = (0..cands.len()).collect();
+    order.sort_by(|&a, &b| {
+        ranked[b]
+            .total_cmp(&ranked[a])
+            .then(evals[b].neighbours.len().cmp(&evals[a].neighbours.len()))
+            .then(a.cmp(&b))
+    });
+    let mut kept: Vec<PlannedGrasp> = Vec::new();
+    for i in order {
+        if kept.len() >= params.top_k {
+            break;
+        }
+        let (c, pose) = cands[i];
+        let duplicate = kept.iter().any(|k| {
+            k.pose.translation.distance(pose.translation) < params.nms_distance_m
+                && k.pose.rotation.angle_between(pose.rotation) < params.nms_angle_rad
+        });
+        if !duplicate {
+            kept.push(PlannedGrasp {
+                pose,
+                cluster: c,
+                evaluation: evals[i].clone(),
+                baseline: base[i],
+                score: ranked[i],
+            });
+        }
+    }
+    Ok(Plan {
+        grasps: kept,
+        plane,
+        clusters: objs,
+        scored: cands.len(),
+        timings,
+    })
+}
+
+/// The planner's candidates on `obs` for grids of `spec`: segment the scene, sample grasps
+/// on the observed surfaces, drop those whose open gripper hits observed points or the
+/// table, comes from below it, or reaches into unseen space next to a surface; stop at
+/// `params.candidates`.
+pub fn candidates(
+    obs: &Observations,
+    spec: &graspmatch_core::GridSpec,
+    gripper: &Gripper,
+    params: &PlanParams,
+) -> Result<Candidates, PlanError> {
     let mut timings = PlanTimings::default();
     let t = Instant::now();
     let sensor = obs.origins().next().unwrap_or(Vec3::ZERO);
@@ -282,8 +370,7 @@ pub fn plan(
     let per_point = params.depths_m.len() * params.rotations.max(1);
     let batch = 256;
     let mut cursor = 0;
-    let spec = matcher.database().spec().clone();
-    let body = body_cells(&spec, gripper, params.clearance_m.max(0.0));
+    let body = body_cells(spec, gripper, params.clearance_m.max(0.0));
     let mut pyramids: Vec<Pyramid> = Vec::new();
     let mut extraction = Duration::ZERO;
     while cands.len() < params.candidates && cursor < pool.len() {
@@ -331,11 +418,11 @@ pub fn plan(
         let grids: Vec<Option<Pyramid>> = found
             .par_iter()
             .map(|(_, pose)| {
-                let g = obs.extract(pose, &spec);
+                let g = obs.extract(pose, spec);
                 if may_collide(&g, &body) {
                     return Ok(None);
                 }
-                Pyramid::from_finest(&spec, g).map(Some)
+                Pyramid::from_finest(spec, g).map(Some)
             })
             .collect::<Result<_, graspmatch_core::CoreError>>()?;
         extraction += te.elapsed();
@@ -357,55 +444,11 @@ pub fn plan(
                 .into(),
         ));
     }
-    let t = Instant::now();
-    let evals = matcher.evaluate_many(&pyramids, MatchMode::Pruned)?;
-    let baseline = graspmatch_core::Baseline::new(&spec, gripper);
-    let base: Vec<f64> = pyramids
-        .iter()
-        .map(|p| baseline.score(p.finest()))
-        .collect();
-    let ranked: Vec<f64> = evals
-        .iter()
-        .zip(&base)
-        .map(|(e, &b)| match params.score {
-            PlanScore::Matching => e.score,
-            PlanScore::Hybrid => graspmatch_core::hybrid_score(e.score, b),
-        })
-        .collect();
-    timings.matching = t.elapsed();
-
-    let mut order: Vec<usize> = (0..cands.len()).collect();
-    order.sort_by(|&a, &b| {
-        ranked[b]
-            .total_cmp(&ranked[a])
-            .then(evals[b].neighbours.len().cmp(&evals[a].neighbours.len()))
-            .then(a.cmp(&b))
-    });
-    let mut kept: Vec<PlannedGrasp> = Vec::new();
-    for i in order {
-        if kept.len() >= params.top_k {
-            break;
-        }
-        let (c, pose) = cands[i];
-        let duplicate = kept.iter().any(|k| {
-            k.pose.translation.distance(pose.translation) < params.nms_distance_m
-                && k.pose.rotation.angle_between(pose.rotation) < params.nms_angle_rad
-        });
-        if !duplicate {
-            kept.push(PlannedGrasp {
-                pose,
-                cluster: c,
-                evaluation: evals[i].clone(),
-                baseline: base[i],
-                score: ranked[i],
-            });
-        }
-    }
-    Ok(Plan {
-        grasps: kept,
+    Ok(Candidates {
+        grasps: cands,
+        pyramids,
         plane,
         clusters: objs.iter().map(Vec::len).collect(),
-        scored: cands.len(),
         timings,
     })
 }

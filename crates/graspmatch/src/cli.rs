@@ -477,10 +477,62 @@ pub enum ExperimentCommand {
     DbSize(DbSizeArgs),
     /// What the pruning schedule costs against the exhaustive k nearest neighbours.
     Pruning(PruningArgs),
+    /// The new-object benchmark: test objects the database does not hold, one noisy view a
+    /// scene, grasps from the planner, perturbed and at random, physics trials on the true
+    /// mesh as the truth; ROC AUC, AP, top-1 per scene, calibration, per family and against
+    /// the number of objects in the database.
+    Generalisation(GeneralisationArgs),
     /// The quality metric against physics trials: confusion table, share held per quality
     /// bin, the paper's "energy 10 to 20 often succeeds" checked (needs a database built
     /// with `--labels physics` or `both`).
     Labels(LabelsExperimentArgs),
+}
+
+/// Arguments of `experiment generalisation`.
+#[derive(Debug, Args)]
+pub struct GeneralisationArgs {
+    /// The database (it must not hold the test objects: checked by file digest).
+    #[arg(long)]
+    pub db: PathBuf,
+    /// Test meshes (files or folders): objects the database was not built from.
+    #[arg(long, required = true, num_args = 1..)]
+    pub objects: Vec<PathBuf>,
+    /// Factor from the test meshes' units to metres.
+    #[arg(long, default_value_t = 1.0)]
+    pub scale: f32,
+    /// Scenes (views) per test object.
+    #[arg(long, default_value_t = 1)]
+    pub views: usize,
+    /// Planner candidates scored (and tried) per scene.
+    #[arg(long, default_value_t = 32)]
+    pub planner: usize,
+    /// Perturbed planner candidates per scene.
+    #[arg(long, default_value_t = 12)]
+    pub perturbed: usize,
+    /// Random grasps per scene.
+    #[arg(long, default_value_t = 12)]
+    pub random: usize,
+    /// Sub-database sizes, in objects (the whole database is always scored too).
+    #[arg(long, value_delimiter = ',', default_values_t = vec![10usize, 100, 1000])]
+    pub object_counts: Vec<usize>,
+    /// Noise model: none, kinect or stereo.
+    #[arg(long, default_value = "kinect")]
+    pub noise: String,
+    /// Seed of the scenes, grasps and trials.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Physics trial parameters.
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    /// Where to write generalisation.md, generalisation.json and the plots.
+    #[arg(long, default_value = "experiments")]
+    pub out_dir: PathBuf,
+    /// Which of the database's labels to match with.
+    #[arg(long, value_enum, default_value = "stored")]
+    pub match_labels: MatchLabelsArg,
+    /// Matching parameters (default: the database's).
+    #[command(flatten)]
+    pub source: ParamsSource,
 }
 
 /// Arguments of `experiment labels`.

@@ -46,6 +46,7 @@ pub fn run(cmd: ExperimentCommand) -> anyhow::Result<()> {
             println!("wrote {}", a.out_dir.join("single-view.md").display());
             Ok(())
         }
+        ExperimentCommand::Generalisation(a) => generalisation(&a),
         ExperimentCommand::DbSize(a) => db_size(&a),
         ExperimentCommand::Pruning(a) => pruning(&a),
         ExperimentCommand::Labels(a) => {
@@ -55,6 +56,65 @@ pub fn run(cmd: ExperimentCommand) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// `experiment generalisation`: the new-object benchmark.
+pub fn generalisation(a: &crate::cli::GeneralisationArgs) -> anyhow::Result<()> {
+    use graspmatch_eval::generalisation::{GeneralisationParams, TestObject, write_report};
+    let db = Database::open(&a.db)?;
+    let matcher = crate::evaluate::open_matcher(&db, &a.source, a.match_labels.set(), None)?;
+    let physics = crate::physics_labels::load_params(&a.physics)?;
+    let noise = crate::scan_cmd::noise_model(&a.noise)?;
+    let held: std::collections::HashSet<&str> = db
+        .metadata()
+        .sources
+        .iter()
+        .map(|s| s.digest.as_str())
+        .collect();
+    let mut objects = Vec::new();
+    for f in crate::build_db::collect_meshes(&a.objects)? {
+        let bytes = std::fs::read(&f).with_context(|| f.display().to_string())?;
+        if held.contains(format!("{:08x}", crc32fast::hash(&bytes)).as_str()) {
+            bail!(
+                "{}: the database {} was built from this mesh: a test object must be new to it",
+                f.display(),
+                a.db.display()
+            );
+        }
+        let name = f
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        let family = graspmatch_geometry::generate::Family::from_file_name(&name)
+            .map_or("ycb".to_string(), |fam| fam.name().to_string());
+        objects.push(TestObject {
+            name,
+            family,
+            mesh: Mesh::load(&f, a.scale)?,
+        });
+    }
+    let params = GeneralisationParams {
+        views: a.views,
+        planner: a.planner,
+        perturbed: a.perturbed,
+        random: a.random,
+        noise,
+        seed: a.seed,
+        object_counts: a.object_counts.clone(),
+    };
+    let bar = crate::progress::bar((objects.len() * a.views.max(1)) as u64, "scenes");
+    let outcome = graspmatch_eval::generalisation::generalisation(
+        &db,
+        matcher.config(),
+        &objects,
+        &physics,
+        &params,
+        &|| bar.inc(1),
+    )?;
+    bar.finish_and_clear();
+    let md = write_report(&a.out_dir, &outcome)?;
+    print!("{md}");
+    println!("wrote {}", a.out_dir.join("generalisation.md").display());
+    Ok(())
 }
 
 /// `experiment labels`: writes `labels.{md,json,png,svg}` into `dir`; returns the Markdown.

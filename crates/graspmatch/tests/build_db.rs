@@ -621,3 +621,75 @@ fn ideal_with_queries_from_another_database() {
             .any(|(a, b)| a["score"] != b["score"])
     );
 }
+
+#[test]
+fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
+    let objects = objects("generalisation");
+    let db = dir("generalisation").join("train.gmdb");
+    let o = build(&objects, &db, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Test objects the database never held: a generated bottle and a box.
+    let test = dir("generalisation-test");
+    let o = graspmatch(&[
+        "objects",
+        "generate",
+        "--count",
+        "2",
+        "--first",
+        "13",
+        "--seed",
+        "4",
+        "--out",
+        s(&test),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = dir("generalisation-out");
+    let run = |objects: &Path| {
+        graspmatch(&[
+            "experiment",
+            "generalisation",
+            "--db",
+            s(&db),
+            "--objects",
+            s(objects),
+            "--planner",
+            "6",
+            "--perturbed",
+            "2",
+            "--random",
+            "2",
+            "--object-counts",
+            "1",
+            "--trials",
+            "1",
+            "--preset",
+            "relaxed",
+            "--out-dir",
+            s(&out),
+        ])
+    };
+    let o = run(&test);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("generalisation.json")).expect("report"))
+            .expect("json");
+    let trials = report["trials"].as_array().expect("trials");
+    assert!(trials.len() >= 4, "{} trials", trials.len());
+    // Two databases: one object, then both.
+    assert_eq!(report["db_objects"], serde_json::json!([1, 2]));
+    for t in trials {
+        let held = t["held"].as_f64().expect("held");
+        assert!((0.0..=1.0).contains(&held));
+        assert_eq!(t["scores"].as_array().map(Vec::len), Some(2));
+    }
+    let md = std::fs::read_to_string(out.join("generalisation.md")).expect("md");
+    assert!(
+        md.contains("| cylinder |") || md.contains("| box |"),
+        "{md}"
+    );
+    assert!(out.join("generalisation-reliability.png").exists());
+    // A mesh the database was built from is not a test object.
+    let o = run(&objects.join("box.stl"));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("box.stl"));
+}

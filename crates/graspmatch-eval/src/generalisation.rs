@@ -1,0 +1,796 @@
+//! The new-object benchmark: how well scores predict that a grasp *holds*, on objects the
+//! database never held, seen once by a noisy depth camera, for grasps from samplers that
+//! are not the database's own.
+//!
+//! Each test object rests in its most probable pose on a table; one simulated noisy view
+//! per scene (a random azimuth, 30-60° elevation, 0.55-0.8 m away). Query grasps come in
+//! three kinds, reported apart so that a shift between samplers shows:
+//! - `planner`: the planner's collision-free candidates on the observed surface
+//!   ([`graspmatch_plan::candidates`]), a random subset;
+//! - `perturbed`: planner candidates moved by ~8 mm and ~12°, unchecked;
+//! - `random`: a random point near the observed object, a random approach from above or
+//!   the side, a random closing axis.
+//!
+//! The truth is the physics trial ([`graspmatch_physics::label_grasp`]) on the true mesh:
+//! the share of trials (nominal and perturbed) that held; a grasp that cannot be run
+//! (through the table or the object) has held 0. Every grasp is scored by matching, the
+//! database-free baseline and their hybrid, against the whole database and against
+//! sub-databases of fewer objects.
+
+use glam::Vec3;
+use graspmatch_core::{Baseline, GridDatabase, Gripper, MatchConfig, MatchMode, Matcher, Pyramid};
+use graspmatch_core::{DatabaseView, Status};
+use graspmatch_db::Database;
+use graspmatch_geometry::sampling::gripper_pose;
+use graspmatch_geometry::stable::stable_poses;
+use graspmatch_geometry::{Mesh, Pose};
+use graspmatch_physics::{PhysicsObject, PhysicsParams, label_grasp, perturb};
+use graspmatch_plan::{PlanParams, candidates};
+use graspmatch_sensor::simulate::{NoiseModel, SimScene};
+use graspmatch_sensor::{Intrinsics, Observations, View, look_at};
+use rand::seq::SliceRandom;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::experiments::{ExperimentError, object_ranges};
+use crate::metrics::{Scored, average_precision, roc_auc};
+
+/// Where a query grasp came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    /// A planner candidate (collision-free against what was seen).
+    Planner,
+    /// A planner candidate moved by a few millimetres and degrees, unchecked.
+    Perturbed,
+    /// A random pose near the observed object.
+    Random,
+}
+
+impl Kind {
+    /// Every kind, in report order.
+    pub const ALL: [Kind; 3] = [Kind::Planner, Kind::Perturbed, Kind::Random];
+
+    /// Its name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Planner => "planner",
+            Kind::Perturbed => "perturbed",
+            Kind::Random => "random",
+        }
+    }
+}
+
+/// A test object: a mesh the database does not hold.
+#[derive(Debug, Clone)]
+pub struct TestObject {
+    /// Its name (file name).
+    pub name: String,
+    /// Its family (generated objects) or `ycb`.
+    pub family: String,
+    /// Its mesh, metres.
+    pub mesh: Mesh,
+}
+
+/// Parameters of the benchmark.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GeneralisationParams {
+    /// Scenes (views) per test object.
+    pub views: usize,
+    /// Planner candidates scored per scene.
+    pub planner: usize,
+    /// Perturbed candidates per scene.
+    pub perturbed: usize,
+    /// Random grasps per scene.
+    pub random: usize,
+    /// Sensor noise.
+    pub noise: NoiseModel,
+    /// Seed of the scenes, the grasps and the trials.
+    pub seed: u64,
+    /// Sub-database sizes in objects (the whole database is always scored as well).
+    pub object_counts: Vec<usize>,
+}
+
+impl Default for GeneralisationParams {
+    fn default() -> Self {
+        Self {
+            views: 1,
+            planner: 32,
+            perturbed: 12,
+            random: 12,
+            noise: NoiseModel::kinect(),
+            seed: 1,
+            object_counts: vec![10, 100, 1000],
+        }
+    }
+}
+
+/// A score of one grasp from one database.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GraspScore {
+    /// Objects in the database it was matched against.
+    pub db_objects: usize,
+    /// The graspable feature score.
+    pub matching: f64,
+    /// The matcher's status.
+    pub status: Status,
+    /// The hybrid of the matching and the baseline score.
+    pub hybrid: f64,
+}
+
+/// One query grasp of the benchmark.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Trial {
+    /// Index of the test object.
+    pub object: u32,
+    /// Its family.
+    pub family: String,
+    /// The scene (object, view) it was scored in.
+    pub scene: u32,
+    /// Where the grasp came from.
+    pub kind: Kind,
+    /// `world_from_gripper`: position (m) and quaternion `[x, y, z, w]`.
+    pub pose: ([f32; 3], [f32; 4]),
+    /// Share of the physics trials that held (0 when it could not be run).
+    pub held: f32,
+    /// Whether the nominal trial ran (false: the gripper was placed through the table or
+    /// the object).
+    pub ran: bool,
+    /// The baseline's score.
+    pub baseline: f64,
+    /// Share of the grid's cells known.
+    pub known_fraction: f64,
+    /// Scores against each database: sub-databases first, the whole one last.
+    pub scores: Vec<GraspScore>,
+}
+
+impl Trial {
+    /// Whether the grasp held (at least half the trials).
+    pub fn holds(&self) -> bool {
+        self.held >= 0.5
+    }
+
+    /// The score against the whole database.
+    pub fn full(&self) -> GraspScore {
+        self.scores.last().copied().unwrap_or(GraspScore {
+            db_objects: 0,
+            matching: 0.5,
+            status: Status::NoMatch,
+            hybrid: 0.5,
+        })
+    }
+}
+
+/// Which score a summary is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scorer {
+    /// Graspable feature matching.
+    Matching,
+    /// The database-free baseline.
+    Baseline,
+    /// Their mean.
+    Hybrid,
+}
+
+impl Scorer {
+    /// Every scorer, in report order.
+    pub const ALL: [Scorer; 3] = [Scorer::Matching, Scorer::Baseline, Scorer::Hybrid];
+
+    /// Its name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Scorer::Matching => "matching",
+            Scorer::Baseline => "baseline",
+            Scorer::Hybrid => "hybrid",
+        }
+    }
+
+    /// Its score of `t` against the database at `db` (an index into `t.scores`).
+    pub fn of(self, t: &Trial, db: usize) -> f64 {
+        let s = t.scores.get(db).copied().unwrap_or_else(|| t.full());
+        match self {
+            Scorer::Matching => s.matching,
+            Scorer::Baseline => t.baseline,
+            Scorer::Hybrid => s.hybrid,
+        }
+    }
+}
+
+/// The benchmark's result: every trial, and scenes where the planner proposed nothing.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Outcome {
+    /// Every scored grasp.
+    pub trials: Vec<Trial>,
+    /// Scenes scored, and those in which the planner found no candidate.
+    pub scenes: usize,
+    /// Scenes without a planner candidate: `(object name, why)`.
+    pub empty_scenes: Vec<(String, String)>,
+    /// Object counts of the databases scored against, in `Trial::scores` order.
+    pub db_objects: Vec<usize>,
+    /// The matching parameters.
+    pub config: MatchConfig,
+}
+
+/// Objects kept in a sub-database of `count` of `total` objects, drawn with `seed`.
+fn object_subset(total: usize, count: usize, seed: u64) -> Vec<usize> {
+    let mut ids: Vec<usize> = (0..total).collect();
+    ids.shuffle(&mut ChaCha8Rng::seed_from_u64(seed ^ 0x0b1ec7));
+    ids.truncate(count.min(total));
+    ids.sort_unstable();
+    ids
+}
+
+/// The entries of `objects` of `view` as a database of their own.
+fn sub_database(
+    view: &DatabaseView<'_>,
+    ranges: &[std::ops::Range<u32>],
+    objects: &[usize],
+) -> Result<GridDatabase, ExperimentError> {
+    let mut grids = GridDatabase::new(view.spec().clone());
+    for &o in objects {
+        for e in ranges[o].clone() {
+            grids.push(&view.pyramid(e as usize)?, view.label(e as usize))?;
+        }
+    }
+    Ok(grids)
+}
+
+/// A random grasp near `points`: the centre 0-3 cm from an observed point, the approach
+/// from above or the side (never from below the table), the closing axis at random.
+fn random_grasp(points: &[Vec3], rng: &mut ChaCha8Rng) -> Option<Pose> {
+    if points.is_empty() {
+        return None;
+    }
+    let p = points[rng.random_range(0..points.len())];
+    let offset = unit_vector(rng) * 0.03 * rng.random::<f32>();
+    let mut x = unit_vector(rng);
+    if x.z > 0.3 {
+        x.z = -x.z;
+    }
+    let y = x.cross(unit_vector(rng)).try_normalize()?;
+    Some(gripper_pose(p + offset, x, y))
+}
+
+/// A uniformly random unit vector (rejection sampling in the unit ball).
+fn unit_vector(rng: &mut ChaCha8Rng) -> Vec3 {
+    loop {
+        let v = Vec3::new(
+            rng.random::<f32>() * 2.0 - 1.0,
+            rng.random::<f32>() * 2.0 - 1.0,
+            rng.random::<f32>() * 2.0 - 1.0,
+        );
+        let l = v.length();
+        if l > 0.05 && l <= 1.0 {
+            return v / l;
+        }
+    }
+}
+
+/// Runs the benchmark: every test object of `objects`, `params.views` scenes each, scored
+/// against `db` (which must not hold them; the caller checks) with `config`, truth by the
+/// physics trial with `physics`. `progress` is called once per scene done.
+pub fn generalisation(
+    db: &Database,
+    config: &MatchConfig,
+    objects: &[TestObject],
+    physics: &PhysicsParams,
+    params: &GeneralisationParams,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Outcome, ExperimentError> {
+    let view = db.view()?;
+    let spec = view.spec().clone();
+    let gripper: Gripper = db.metadata().gripper.clone();
+    let ranges = object_ranges(db)?;
+    let total = ranges.len();
+    // The databases: sub-databases of fewer objects, then the whole one.
+    let mut counts: Vec<usize> = params
+        .object_counts
+        .iter()
+        .copied()
+        .filter(|&c| c > 0 && c < total)
+        .collect();
+    counts.sort_unstable();
+    counts.dedup();
+    let subs: Vec<GridDatabase> = counts
+        .iter()
+        .map(|&c| sub_database(&view, &ranges, &object_subset(total, c, params.seed)))
+        .collect::<Result<_, _>>()?;
+    let mut matchers: Vec<Matcher<'_>> = subs
+        .iter()
+        .map(|g| Matcher::new(g.view(), config.clone(), &gripper))
+        .collect::<Result<_, _>>()?;
+    matchers.push(Matcher::new(view.clone(), config.clone(), &gripper)?);
+    let mut db_objects = counts.clone();
+    db_objects.push(total);
+    let baseline = Baseline::new(&spec, &gripper);
+
+    let mut trials = Vec::new();
+    let mut empty_scenes = Vec::new();
+    let mut scene = 0u32;
+    for (o, object) in objects.iter().enumerate() {
+        let table_from_object = match stable_poses(&object.mesh, 3, 0.05)?.first() {
+            Some(p) => p.table_from_object,
+            None => continue,
+        };
+        let placed_mesh = object
+            .mesh
+            .transformed(|v| table_from_object.transform_point(v));
+        let (lo, hi) = placed_mesh.bounds();
+        let target = 0.5 * (lo + hi);
+        let sim = SimScene::new(&[placed_mesh], Some(0.0))?;
+        let physical = PhysicsObject::new(&object.mesh, &physics.object)
+            .and_then(|p| p.place(table_from_object))
+            .map_err(|e| ExperimentError::Other(format!("{}: {e}", object.name)))?;
+        for v in 0..params.views.max(1) {
+            let scene_seed = params.seed ^ ((o as u64) << 24) ^ ((v as u64) << 8);
+            let mut rng = ChaCha8Rng::seed_from_u64(scene_seed);
+            let az = rng.random::<f32>() * std::f32::consts::TAU;
+            let el = (30.0 + 30.0 * rng.random::<f32>()).to_radians();
+            let dist = 0.55 + 0.25 * rng.random::<f32>();
+            let eye = target + dist * Vec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+            let camera = look_at(eye, target);
+            let image = sim.render(&Intrinsics::vga(), &camera, &params.noise, rng.random());
+            let obs = Observations::new(vec![View::Depth {
+                image,
+                world_from_camera: camera,
+            }])?;
+            let plan_params = PlanParams {
+                candidates: 200,
+                seed: scene_seed,
+                ..PlanParams::default()
+            };
+            let mut planned: Vec<Pose> = match candidates(&obs, &spec, &gripper, &plan_params) {
+                Ok(c) => c.grasps.into_iter().map(|(_, p)| p).collect(),
+                Err(e) => {
+                    empty_scenes.push((object.name.clone(), e.to_string()));
+                    Vec::new()
+                }
+            };
+            planned.shuffle(&mut rng);
+            let mut grasps: Vec<(Kind, Pose)> = planned
+                .iter()
+                .take(params.planner)
+                .map(|&p| (Kind::Planner, p))
+                .collect();
+            for i in 0..params.perturbed.min(planned.len() * 4) {
+                let p = perturb(&planned[i % planned.len()], 0.008, 12.0, &mut rng);
+                grasps.push((Kind::Perturbed, p));
+            }
+            let object_points: Vec<Vec3> = obs.points().filter(|p| p.z > 0.008).collect();
+            for _ in 0..params.random {
+                if let Some(p) = random_grasp(&object_points, &mut rng) {
+                    grasps.push((Kind::Random, p));
+                }
+            }
+            let scored: Vec<Trial> = grasps
+                .par_iter()
+                .enumerate()
+                .map(|(i, &(kind, pose))| {
+                    let grid = obs.extract(&pose, &spec);
+                    let base = baseline.score(&grid);
+                    let known = grid.known_fraction();
+                    let q = Pyramid::from_finest(&spec, grid)?;
+                    let scores = matchers
+                        .iter()
+                        .zip(&db_objects)
+                        .map(|(m, &n)| {
+                            let e = m.evaluate_with(&q, MatchMode::Pruned)?;
+                            Ok(GraspScore {
+                                db_objects: n,
+                                matching: e.score,
+                                status: e.status,
+                                hybrid: graspmatch_core::hybrid_score(e.score, base),
+                            })
+                        })
+                        .collect::<Result<Vec<_>, ExperimentError>>()?;
+                    let label = label_grasp(
+                        &physical,
+                        &gripper,
+                        &pose,
+                        &physics.trial,
+                        scene_seed.wrapping_mul(31).wrapping_add(i as u64),
+                    );
+                    Ok(Trial {
+                        object: o as u32,
+                        family: object.family.clone(),
+                        scene,
+                        kind,
+                        pose: (pose.translation.to_array(), pose.rotation.to_array()),
+                        held: label.success(),
+                        ran: label.not_run.is_none(),
+                        baseline: base,
+                        known_fraction: known,
+                        scores,
+                    })
+                })
+                .collect::<Result<_, ExperimentError>>()?;
+            trials.extend(scored);
+            scene += 1;
+            progress();
+        }
+    }
+    Ok(Outcome {
+        trials,
+        scenes: scene as usize,
+        empty_scenes,
+        db_objects,
+        config: config.clone(),
+    })
+}
+
+/// Summary figures of one scorer on a set of trials.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ScorerSummary {
+    /// ROC AUC, held against not held.
+    pub roc_auc: Option<f64>,
+    /// Average precision of "held".
+    pub ap: Option<f64>,
+    /// Share of scenes whose best-scored planner candidate held (of scenes with any).
+    pub top1: Option<f64>,
+    /// Expected calibration error: the count-weighted mean of |mean score − share held|
+    /// over ten score bins.
+    pub ece: Option<f64>,
+    /// The largest |mean score − share held| over bins of at least 10 grasps.
+    pub max_calibration_gap: Option<f64>,
+}
+
+/// One bin of a reliability curve.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ReliabilityBin {
+    /// Scores in `[lo, hi)` (the last bin includes 1).
+    pub lo: f64,
+    /// Upper end.
+    pub hi: f64,
+    /// Grasps in the bin.
+    pub count: usize,
+    /// Their mean score.
+    pub mean_score: f64,
+    /// Share of them that held.
+    pub held: f64,
+}
+
+/// The reliability curve of `(score, held)` pairs over ten equal bins.
+pub fn reliability(pairs: &[(f64, bool)]) -> Vec<ReliabilityBin> {
+    (0..10)
+        .map(|b| {
+            let (lo, hi) = (b as f64 / 10.0, (b + 1) as f64 / 10.0);
+            let inside: Vec<&(f64, bool)> = pairs
+                .iter()
+                .filter(|(s, _)| *s >= lo && (*s < hi || (b == 9 && *s <= 1.0)))
+                .collect();
+            let n = inside.len();
+            ReliabilityBin {
+                lo,
+                hi,
+                count: n,
+                mean_score: inside.iter().map(|p| p.0).sum::<f64>() / n.max(1) as f64,
+                held: inside.iter().filter(|p| p.1).count() as f64 / n.max(1) as f64,
+            }
+        })
+        .collect()
+}
+
+/// `scorer`'s figures on `trials` against database `db` (an index into `Trial::scores`).
+pub fn summarise(trials: &[&Trial], scorer: Scorer, db: usize) -> ScorerSummary {
+    let samples: Vec<Scored> = trials
+        .iter()
+        .map(|t| Scored {
+            score: scorer.of(t, db),
+            good: t.holds(),
+            quality: 0.0,
+        })
+        .collect();
+    let pairs: Vec<(f64, bool)> = samples.iter().map(|s| (s.score, s.good)).collect();
+    let bins = reliability(&pairs);
+    let n: usize = bins.iter().map(|b| b.count).sum();
+    let ece = (n > 0).then(|| {
+        bins.iter()
+            .map(|b| b.count as f64 * (b.mean_score - b.held).abs())
+            .sum::<f64>()
+            / n as f64
+    });
+    let gap = bins
+        .iter()
+        .filter(|b| b.count >= 10)
+        .map(|b| (b.mean_score - b.held).abs())
+        .reduce(f64::max);
+    ScorerSummary {
+        roc_auc: roc_auc(&samples),
+        ap: average_precision(&samples),
+        top1: top1(trials, |t| scorer.of(t, db)),
+        ece,
+        max_calibration_gap: gap,
+    }
+}
+
+/// Share of scenes whose best planner candidate by `score` held, over scenes with at least
+/// one planner candidate; ties go to the first.
+pub fn top1(trials: &[&Trial], score: impl Fn(&Trial) -> f64) -> Option<f64> {
+    let mut best: std::collections::BTreeMap<u32, (f64, bool)> = Default::default();
+    for t in trials.iter().filter(|t| t.kind == Kind::Planner) {
+        let s = score(t);
+        let e = best.entry(t.scene).or_insert((f64::NEG_INFINITY, false));
+        if s > e.0 {
+            *e = (s, t.holds());
+        }
+    }
+    (!best.is_empty()).then(|| best.values().filter(|v| v.1).count() as f64 / best.len() as f64)
+}
+
+/// Formats an optional share or AUC to three decimals, `–` when undefined.
+fn f3(x: Option<f64>) -> String {
+    x.map_or("–".into(), |v| format!("{v:.3}"))
+}
+
+/// The Markdown report of `outcome`.
+pub fn markdown(outcome: &Outcome, title: &str) -> String {
+    use std::fmt::Write;
+    let full = outcome.db_objects.len().saturating_sub(1);
+    let all: Vec<&Trial> = outcome.trials.iter().collect();
+    let mut md = format!("# {title}\n\n");
+    let _ = writeln!(
+        md,
+        "{} scenes ({} without a planner candidate), {} grasps, {} objects in the database; truth: \
+         the physics trial on the true mesh (held in at least half the trials).\n",
+        outcome.scenes,
+        outcome.empty_scenes.len(),
+        all.len(),
+        outcome.db_objects.last().copied().unwrap_or(0)
+    );
+    md.push_str("| grasps | kind | held | ran | matching AUC | baseline AUC | hybrid AUC | matching AP | baseline AP | hybrid AP |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut groups: Vec<(&str, Vec<&Trial>)> = vec![("all", all.clone())];
+    for k in Kind::ALL {
+        groups.push((
+            k.name(),
+            all.iter().copied().filter(|t| t.kind == k).collect(),
+        ));
+    }
+    for (name, ts) in &groups {
+        let s: Vec<ScorerSummary> = Scorer::ALL
+            .iter()
+            .map(|&sc| summarise(ts, sc, full))
+            .collect();
+        let held = ts.iter().filter(|t| t.holds()).count();
+        let ran = ts.iter().filter(|t| t.ran).count();
+        let _ = writeln!(
+            md,
+            "| {} | {name} | {:.0} % | {:.0} % | {} | {} | {} | {} | {} | {} |",
+            ts.len(),
+            100.0 * held as f64 / ts.len().max(1) as f64,
+            100.0 * ran as f64 / ts.len().max(1) as f64,
+            f3(s[0].roc_auc),
+            f3(s[1].roc_auc),
+            f3(s[2].roc_auc),
+            f3(s[0].ap),
+            f3(s[1].ap),
+            f3(s[2].ap)
+        );
+    }
+    // Top-1 per scene, with what picking at random and an oracle would do.
+    let mut scenes: std::collections::BTreeMap<u32, (usize, usize)> = Default::default();
+    for t in all.iter().filter(|t| t.kind == Kind::Planner) {
+        let e = scenes.entry(t.scene).or_default();
+        e.0 += 1;
+        e.1 += t.holds() as usize;
+    }
+    let n = scenes.len().max(1) as f64;
+    let oracle = scenes.values().filter(|v| v.1 > 0).count() as f64 / n;
+    let random = scenes
+        .values()
+        .map(|v| v.1 as f64 / v.0 as f64)
+        .sum::<f64>()
+        / n;
+    let _ = writeln!(
+        md,
+        "\nBest-scored planner candidate per scene holds ({} scenes with candidates): matching {}, \
+         baseline {}, hybrid {}; a random candidate {random:.3}; the best possible {oracle:.3}.\n",
+        scenes.len(),
+        f3(top1(&all, |t| Scorer::Matching.of(t, full))),
+        f3(top1(&all, |t| Scorer::Baseline.of(t, full))),
+        f3(top1(&all, |t| Scorer::Hybrid.of(t, full))),
+    );
+    md.push_str("Calibration (all grasps): expected calibration error and the largest gap between mean score and share held over bins of 10 or more grasps.\n\n| scorer | ECE | largest gap |\n|---|---|---|\n");
+    for sc in Scorer::ALL {
+        let s = summarise(&all, sc, full);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} |",
+            sc.name(),
+            f3(s.ece),
+            f3(s.max_calibration_gap)
+        );
+    }
+    md.push_str("\nAgainst the number of objects in the database (sub-databases drawn at random):\n\n| objects | matching AUC | hybrid AUC | top-1 matching | top-1 hybrid | no match |\n|---|---|---|---|---|---|\n");
+    for (d, &objects) in outcome.db_objects.iter().enumerate() {
+        let m = summarise(&all, Scorer::Matching, d);
+        let h = summarise(&all, Scorer::Hybrid, d);
+        let none = all
+            .iter()
+            .filter(|t| t.scores.get(d).is_some_and(|s| s.status == Status::NoMatch))
+            .count();
+        let _ = writeln!(
+            md,
+            "| {objects} | {} | {} | {} | {} | {:.1} % |",
+            f3(m.roc_auc),
+            f3(h.roc_auc),
+            f3(m.top1),
+            f3(h.top1),
+            100.0 * none as f64 / all.len().max(1) as f64
+        );
+    }
+    md.push_str("\nPer family:\n\n| family | grasps | held | matching AUC | baseline AUC | hybrid AUC | top-1 hybrid | top-1 baseline |\n|---|---|---|---|---|---|---|---|\n");
+    let mut families: Vec<&str> = all.iter().map(|t| t.family.as_str()).collect();
+    families.sort_unstable();
+    families.dedup();
+    for f in families {
+        let ts: Vec<&Trial> = all.iter().copied().filter(|t| t.family == f).collect();
+        let s: Vec<ScorerSummary> = Scorer::ALL
+            .iter()
+            .map(|&sc| summarise(&ts, sc, full))
+            .collect();
+        let _ = writeln!(
+            md,
+            "| {f} | {} | {:.0} % | {} | {} | {} | {} | {} |",
+            ts.len(),
+            100.0 * ts.iter().filter(|t| t.holds()).count() as f64 / ts.len().max(1) as f64,
+            f3(s[0].roc_auc),
+            f3(s[1].roc_auc),
+            f3(s[2].roc_auc),
+            f3(s[2].top1),
+            f3(s[1].top1)
+        );
+    }
+    if !outcome.empty_scenes.is_empty() {
+        md.push_str("\nScenes where the planner proposed nothing:\n\n");
+        for (name, why) in &outcome.empty_scenes {
+            let _ = writeln!(md, "- {name}: {why}");
+        }
+    }
+    md
+}
+
+/// Writes `generalisation.md`, `generalisation.json` and the plots (reliability curve,
+/// accuracy against database objects) into `dir`.
+pub fn write_report(dir: &std::path::Path, outcome: &Outcome) -> Result<String, ExperimentError> {
+    let io = |e: std::io::Error| ExperimentError::Other(format!("{}: {e}", dir.display()));
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let md = markdown(outcome, "New objects, one noisy view, physics as the truth");
+    let full = outcome.db_objects.len().saturating_sub(1);
+    let all: Vec<&Trial> = outcome.trials.iter().collect();
+    let mut series = vec![(
+        "perfectly calibrated".to_string(),
+        vec![(0.0, 0.0), (1.0, 1.0)],
+    )];
+    for sc in Scorer::ALL {
+        let pairs: Vec<(f64, bool)> = all.iter().map(|t| (sc.of(t, full), t.holds())).collect();
+        let pts: Vec<(f64, f64)> = reliability(&pairs)
+            .iter()
+            .filter(|b| b.count >= 5)
+            .map(|b| (b.mean_score, b.held))
+            .collect();
+        series.push((sc.name().to_string(), pts));
+    }
+    crate::plots::write_lines(
+        &dir.join("generalisation-reliability"),
+        "Reliability: share held against score (bins of 0.1)",
+        "score",
+        "share held",
+        false,
+        &series,
+    )
+    .map_err(|e| ExperimentError::Other(e.to_string()))?;
+    if outcome.db_objects.len() > 1 {
+        let mut by_size = Vec::new();
+        for sc in [Scorer::Matching, Scorer::Hybrid] {
+            let pts = outcome
+                .db_objects
+                .iter()
+                .enumerate()
+                .filter_map(|(d, &n)| summarise(&all, sc, d).roc_auc.map(|a| (n as f64, a)))
+                .collect();
+            by_size.push((format!("{} ROC AUC", sc.name()), pts));
+        }
+        let base = summarise(&all, Scorer::Baseline, full)
+            .roc_auc
+            .unwrap_or(0.5);
+        let (lo, hi) = (
+            *outcome.db_objects.first().unwrap_or(&1) as f64,
+            *outcome.db_objects.last().unwrap_or(&1) as f64,
+        );
+        by_size.push(("baseline ROC AUC".into(), vec![(lo, base), (hi, base)]));
+        crate::plots::write_lines(
+            &dir.join("generalisation-db-objects"),
+            "New objects: ROC AUC against objects in the database",
+            "objects in the database",
+            "ROC AUC (held vs not)",
+            true,
+            &by_size,
+        )
+        .map_err(|e| ExperimentError::Other(e.to_string()))?;
+    }
+    let json =
+        serde_json::to_vec_pretty(outcome).map_err(|e| ExperimentError::Other(e.to_string()))?;
+    graspmatch_geometry::atomic::write_atomic(&dir.join("generalisation.json"), &json)
+        .map_err(io)?;
+    graspmatch_geometry::atomic::write_atomic(&dir.join("generalisation.md"), md.as_bytes())
+        .map_err(io)?;
+    Ok(md)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn trial(scene: u32, kind: Kind, score: f64, held: f32) -> Trial {
+        Trial {
+            object: 0,
+            family: "box".into(),
+            scene,
+            kind,
+            pose: ([0.0; 3], [0.0, 0.0, 0.0, 1.0]),
+            held,
+            ran: true,
+            baseline: 1.0 - score,
+            known_fraction: 0.5,
+            scores: vec![GraspScore {
+                db_objects: 1,
+                matching: score,
+                status: Status::Matched,
+                hybrid: 0.5 * (score + 1.0 - score),
+            }],
+        }
+    }
+
+    #[test]
+    fn top1_takes_the_best_planner_grasp_of_each_scene() {
+        let ts = [
+            trial(0, Kind::Planner, 0.9, 1.0),
+            trial(0, Kind::Planner, 0.2, 0.0),
+            trial(0, Kind::Random, 0.99, 0.0), // not a planner grasp: ignored
+            trial(1, Kind::Planner, 0.8, 0.0),
+            trial(1, Kind::Planner, 0.7, 1.0),
+        ];
+        let refs: Vec<&Trial> = ts.iter().collect();
+        assert_eq!(top1(&refs, |t| Scorer::Matching.of(t, 0)), Some(0.5));
+        // The baseline here is 1 - score: it picks the other grasp in each scene.
+        assert_eq!(top1(&refs, |t| Scorer::Baseline.of(t, 0)), Some(0.5));
+        assert_eq!(top1(&[], |_| 0.0), None);
+    }
+
+    #[test]
+    fn reliability_bins_count_and_average() {
+        let pairs = [
+            (0.05, false),
+            (0.15, true),
+            (0.95, true),
+            (1.0, true),
+            (0.91, false),
+        ];
+        let bins = reliability(&pairs);
+        assert_eq!(bins.len(), 10);
+        assert_eq!(bins[0].count, 1);
+        assert_eq!(bins[9].count, 3);
+        assert!((bins[9].held - 2.0 / 3.0).abs() < 1e-12);
+        assert!((bins[9].mean_score - (0.95 + 1.0 + 0.91) / 3.0).abs() < 1e-12);
+        let refs_owned = [
+            trial(0, Kind::Planner, 0.9, 1.0),
+            trial(0, Kind::Planner, 0.1, 0.0),
+        ];
+        let refs: Vec<&Trial> = refs_owned.iter().collect();
+        let s = summarise(&refs, Scorer::Matching, 0);
+        assert_eq!(s.roc_auc, Some(1.0));
+        assert!((s.ece.unwrap_or(1.0) - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn subsets_are_deterministic_and_sized() {
+        let a = object_subset(50, 10, 3);
+        assert_eq!(a.len(), 10);
+        assert_eq!(a, object_subset(50, 10, 3));
+        assert!(a.windows(2).all(|w| w[0] < w[1]));
+        assert_eq!(object_subset(5, 10, 3).len(), 5);
+    }
+}
