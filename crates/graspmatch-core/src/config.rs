@@ -142,6 +142,12 @@ impl Symmetry {
     }
 }
 
+/// The preset the commands use when none is named and the database records none: the
+/// setting that measures best on objects the database never held (README, "New objects").
+/// The paper's is one flag away (`--preset zhang2011`).
+pub const DEFAULT_PRESET: &str = "relaxed-symmetric";
+
+/// The paper's parameters: fields a parameter file leaves unset keep the paper's values.
 impl Default for MatchConfig {
     fn default() -> Self {
         Self::zhang2011()

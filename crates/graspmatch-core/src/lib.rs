@@ -54,7 +54,7 @@ pub mod synth;
 
 pub use baseline::{Baseline, hybrid_score};
 pub use cell::Cell;
-pub use config::{LevelParams, LimitTarget, MatchConfig, RankBy, Symmetry};
+pub use config::{DEFAULT_PRESET, LevelParams, LimitTarget, MatchConfig, RankBy, Symmetry};
 pub use database::{DatabaseView, GridDatabase};
 pub use distance::{Kernel, LevelCost, MismatchCounts, WordMask};
 pub use error::CoreError;

@@ -65,10 +65,11 @@ pub struct PlanParams {
 #[serde(rename_all = "lowercase")]
 pub enum PlanScore {
     /// The graspable feature score (the paper's).
-    #[default]
     Matching,
     /// The mean of the graspable feature score and the database-free baseline's
-    /// ([`graspmatch_core::hybrid_score`]), which ranks grasps better on the YCB experiments.
+    /// ([`graspmatch_core::hybrid_score`]): the default, which ranks grasps best on the
+    /// new-object benchmark.
+    #[default]
     Hybrid,
 }
 
@@ -89,7 +90,7 @@ impl Default for PlanParams {
             min_closing_points: 15,
             nms_distance_m: 0.01,
             nms_angle_rad: 0.35,
-            score: PlanScore::Matching,
+            score: PlanScore::Hybrid,
             clearance_m: 0.001,
         }
     }

@@ -124,14 +124,13 @@ fn planned_grasps_are_collision_free_and_mostly_good() {
                 "scene {k}: a returned grasp collides with the true meshes"
             );
         }
-        // Scores are sorted best first.
+        // Ranked best first by the default score, the hybrid of matching and baseline.
+        assert!(result.grasps.windows(2).all(|w| w[0].score >= w[1].score));
         assert!(
-            result
-                .grasps
-                .windows(2)
-                .all(|w| w[0].evaluation.score >= w[1].evaluation.score)
+            result.grasps.iter().all(|g| {
+                g.score == graspmatch_core::hybrid_score(g.evaluation.score, g.baseline)
+            })
         );
-        assert!(result.grasps.iter().all(|g| g.score == g.evaluation.score));
         let q = evaluate_robust(
             sim.scene(),
             &Gripper::pr2(),

@@ -112,7 +112,8 @@ fn memory_read_bandwidth(threads: &rayon::ThreadPool) -> f64 {
 
 /// Runs the benchmark and prints its figures.
 pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
-    let config = crate::params::load(&args.source)?;
+    // The benchmark's figures are the paper's schedule unless a preset is named.
+    let config = crate::params::load_or(&args.source, "zhang2011")?;
     if args.db_grids == 0 || args.queries == 0 {
         bail!("--db-grids and --queries must be at least 1");
     }

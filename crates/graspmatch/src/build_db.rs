@@ -240,6 +240,11 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
         "scale": args.scale,
         "dataset": params,
         "matching": config,
+        "score": match args.score {
+            crate::cli::ScoreArg::Matching => "matching",
+            crate::cli::ScoreArg::Hybrid => "hybrid",
+        },
+        "settings_version": crate::params::SETTINGS_VERSION,
         "physics": physics,
     });
     let t = Instant::now();

@@ -133,6 +133,9 @@ pub struct BuildDbArgs {
     /// Physics trial parameters.
     #[command(flatten)]
     pub physics: PhysicsArgs,
+    /// The score the database recommends to `evaluate` and `plan` (recorded in it).
+    #[arg(long, value_enum, default_value = "hybrid")]
+    pub score: ScoreArg,
     /// Grid spec (and matching parameters recorded with it).
     #[command(flatten)]
     pub source: ParamsSource,
@@ -304,10 +307,10 @@ pub struct EvaluateArgs {
     #[arg(long)]
     pub gripper: Option<String>,
     /// What `score` is: the graspable feature score, or its mean with the database-free
-    /// baseline's (`hybrid`: better ranked on the YCB experiments, README). The baseline's
-    /// own score is always written beside it.
-    #[arg(long, value_enum, default_value = "matching")]
-    pub score: ScoreArg,
+    /// baseline's (`hybrid`). Default: the one the database records, else `hybrid`. The
+    /// baseline's own score is always written beside it.
+    #[arg(long, value_enum)]
+    pub score: Option<ScoreArg>,
     /// Matching mode.
     #[arg(long, value_enum, default_value = "pruned")]
     pub mode: ModeArg,
@@ -387,7 +390,8 @@ pub struct ScanArgs {
 /// Where matching parameters come from.
 #[derive(Debug, Args, Clone)]
 pub struct ParamsSource {
-    /// A preset: zhang2011 (the paper's, the default), zhang2011-20cm, relaxed (8× looser
+    /// A preset: relaxed-symmetric (the default: the best on objects the database never
+    /// held), zhang2011 (the paper's), zhang2011-20cm, relaxed (8× looser
     /// limits, a pool of 20, and a score of 0 for grasps whose open gripper hits an occupied
     /// cell), relaxed-symmetric (relaxed, also matching each query's half turn and mirror
     /// images: the most accurate on sampled databases, 4× the matching cost), or
@@ -395,7 +399,7 @@ pub struct ParamsSource {
     /// databases built with --refine-steps); see README.
     #[arg(long, conflicts_with = "params")]
     pub preset: Option<String>,
-    /// A TOML file of matching parameters; unset fields keep the zhang2011 values.
+    /// A TOML file of matching parameters; unset fields keep the zhang2011 (paper's) values.
     #[arg(long, value_name = "TOML")]
     pub params: Option<PathBuf>,
 }
@@ -724,11 +728,12 @@ pub struct PlanArgs {
     /// With --explain: a PNG of the query grid beside its best matches (paper's Fig. 2).
     #[arg(long)]
     pub explain_png: Option<PathBuf>,
-    /// Seed of the candidate sampling.
     /// The score grasps are ranked by and written with: the graspable feature score
     /// (`matching`, the paper's) or its mean with the database-free baseline's (`hybrid`).
-    #[arg(long, value_enum, default_value = "matching")]
-    pub score: ScoreArg,
+    /// Default: the one the database records, else `hybrid`.
+    #[arg(long, value_enum)]
+    pub score: Option<ScoreArg>,
+    /// Seed of the candidate sampling.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Sensor input.

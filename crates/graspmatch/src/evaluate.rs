@@ -118,6 +118,11 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
     let (evals, base) = score(&obs, &grasps, &matcher, &db.metadata().gripper, mode)?;
     write_json_out(
         args.out.as_deref(),
-        &scores_file(&grasps, &evals, &base, args.score == ScoreArg::Hybrid),
+        &scores_file(
+            &grasps,
+            &evals,
+            &base,
+            crate::params::score_for_db(args.score, &db) == ScoreArg::Hybrid,
+        ),
     )
 }

@@ -537,6 +537,7 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
             file: None,
             trials: None,
         },
+        score: crate::cli::ScoreArg::Hybrid,
         source: crate::cli::ParamsSource {
             preset: None,
             params: None,

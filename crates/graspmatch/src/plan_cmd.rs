@@ -37,7 +37,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
         seed: args.seed,
         region,
         cluster: args.cluster,
-        score: match args.score {
+        score: match crate::params::score_for_db(args.score, &db) {
             crate::cli::ScoreArg::Matching => PlanScore::Matching,
             crate::cli::ScoreArg::Hybrid => PlanScore::Hybrid,
         },

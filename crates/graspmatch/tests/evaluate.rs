@@ -97,6 +97,8 @@ fn evaluate_scores_every_grasp_in_order_from_depth_or_cloud() {
         .map(String::from)
         .to_vec();
     args.extend(depth.iter().cloned());
+    // The default score is the hybrid; the matching score alone first.
+    args.extend(["--score", "matching"].map(String::from));
     let a: Vec<&str> = args.iter().map(String::as_str).collect();
     let out = ok(&graspmatch(&a));
     let v: serde_json::Value = serde_json::from_str(&out).expect("scores JSON");
@@ -150,10 +152,17 @@ fn evaluate_scores_every_grasp_in_order_from_depth_or_cloud() {
     e.extend(["--mode", "exhaustive"]);
     let ex: serde_json::Value = serde_json::from_str(&ok(&graspmatch(&e))).expect("json");
     assert_eq!(ex["scores"][0]["status"], "matched");
-    // Every score comes with the baseline's; --score hybrid writes their mean.
-    let mut h = a.clone();
-    h.extend(["--score", "hybrid"]);
+    // Every score comes with the baseline's; by default (and with --score hybrid) the
+    // score written is their mean.
+    let h: Vec<&str> = a[..a.len() - 2].to_vec();
     let hy: serde_json::Value = serde_json::from_str(&ok(&graspmatch(&h))).expect("json");
+    let mut explicit = h.clone();
+    explicit.extend(["--score", "hybrid", "--preset", "relaxed-symmetric"]);
+    let ex_hy: serde_json::Value = serde_json::from_str(&ok(&graspmatch(&explicit))).expect("json");
+    assert_eq!(
+        ex_hy, hy,
+        "the defaults are relaxed-symmetric and the hybrid score"
+    );
     for (m, x) in v["scores"]
         .as_array()
         .expect("scores")
@@ -193,7 +202,8 @@ fn evaluate_scores_every_grasp_in_order_from_depth_or_cloud() {
     assert_eq!(vetoed["scores"][1]["status"], "all_unknown");
     assert_ne!(vetoed["scores"][2]["status"], "collides");
     // The paper's matching does not veto it.
-    let plain_args: Vec<&str> = va[..va.len() - 2].to_vec();
+    let mut plain_args: Vec<&str> = va[..va.len() - 2].to_vec();
+    plain_args.extend(["--preset", "zhang2011"]);
     let plain: serde_json::Value =
         serde_json::from_str(&ok(&graspmatch(&plain_args))).expect("json");
     assert_ne!(plain["scores"][0]["status"], "collides");
