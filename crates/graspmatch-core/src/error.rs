@@ -11,6 +11,9 @@ pub enum CoreError {
     /// A grid specification is not usable (side not positive, levels not decreasing, ...).
     #[error("invalid grid spec: {0}")]
     InvalidSpec(String),
+    /// A calibration model is unusable or cannot be fitted.
+    #[error("calibration: {0}")]
+    InvalidCalibration(String),
     /// Matching parameters are inconsistent or out of range.
     #[error("invalid matching parameters: {0}")]
     InvalidParams(String),

@@ -38,6 +38,7 @@
 //! ```
 
 pub mod baseline;
+pub mod calibration;
 pub mod cell;
 pub mod config;
 pub mod database;
@@ -53,6 +54,7 @@ pub mod spec;
 pub mod synth;
 
 pub use baseline::{Baseline, hybrid_score};
+pub use calibration::{Calibration, Feature, Features};
 pub use cell::Cell;
 pub use config::{DEFAULT_PRESET, LevelParams, LimitTarget, MatchConfig, RankBy, Symmetry};
 pub use database::{DatabaseView, GridDatabase};

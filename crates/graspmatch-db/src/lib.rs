@@ -37,7 +37,7 @@ mod writer;
 
 pub use error::DbError;
 pub use format::{FORMAT_VERSION, MAGIC};
-pub use merge::merge;
+pub use merge::{copy_with_build, merge};
 pub use meta::{DbMetadata, EntryMeta, SourceMesh};
 pub use reader::{Database, LabelSet};
 pub use writer::{write, write_with_physics};

@@ -92,3 +92,27 @@ pub fn merge(inputs: &[Database], out: &Path) -> Result<(), DbError> {
         with_physics.then_some(&physics[..]),
     )
 }
+
+/// Writes a copy of `db` to `out` whose build record is `build` (every grid, entry and
+/// physics label unchanged): how a calibration fitted after the build is stored in it.
+pub fn copy_with_build(db: &Database, build: serde_json::Value, out: &Path) -> Result<(), DbError> {
+    let meta = DbMetadata {
+        build,
+        ..db.metadata().clone()
+    };
+    let core = |source| DbError::Core {
+        path: db.path().to_path_buf(),
+        source,
+    };
+    let mut grids = GridDatabase::new(meta.spec.clone());
+    let view = db.view()?;
+    let mut entries = Vec::with_capacity(db.len());
+    for e in 0..db.len() {
+        grids
+            .push(&view.pyramid(e).map_err(core)?, view.label(e))
+            .map_err(core)?;
+        entries.push(db.entry(e).unwrap_or_default());
+    }
+    let physics = db.physics_labels()?;
+    write_with_physics(out, &grids, &entries, &meta, physics)
+}

@@ -63,7 +63,8 @@ impl Kind {
     }
 }
 
-/// A test object: a mesh the database does not hold.
+/// A test object: a mesh the database does not hold, or one it does whose grasps are left
+/// out of matching (to fit a calibration on training objects).
 #[derive(Debug, Clone)]
 pub struct TestObject {
     /// Its name (file name).
@@ -72,6 +73,9 @@ pub struct TestObject {
     pub family: String,
     /// Its mesh, metres.
     pub mesh: Mesh,
+    /// Its index among the database's objects, if the database holds it: its grasps are
+    /// then left out of every match.
+    pub held_out: Option<usize>,
 }
 
 /// Parameters of the benchmark.
@@ -144,6 +148,9 @@ pub struct Trial {
     pub known_fraction: f64,
     /// Scores against each database: sub-databases first, the whole one last.
     pub scores: Vec<GraspScore>,
+    /// The calibrated probability of holding (whole database), when a calibration was given.
+    #[serde(default)]
+    pub calibrated: Option<f64>,
 }
 
 impl Trial {
@@ -173,11 +180,18 @@ pub enum Scorer {
     Baseline,
     /// Their mean.
     Hybrid,
+    /// The calibrated probability of holding (the hybrid where there is none).
+    Calibrated,
 }
 
 impl Scorer {
     /// Every scorer, in report order.
-    pub const ALL: [Scorer; 3] = [Scorer::Matching, Scorer::Baseline, Scorer::Hybrid];
+    pub const ALL: [Scorer; 4] = [
+        Scorer::Matching,
+        Scorer::Baseline,
+        Scorer::Hybrid,
+        Scorer::Calibrated,
+    ];
 
     /// Its name in reports.
     pub fn name(self) -> &'static str {
@@ -185,6 +199,7 @@ impl Scorer {
             Scorer::Matching => "matching",
             Scorer::Baseline => "baseline",
             Scorer::Hybrid => "hybrid",
+            Scorer::Calibrated => "calibrated",
         }
     }
 
@@ -195,6 +210,7 @@ impl Scorer {
             Scorer::Matching => s.matching,
             Scorer::Baseline => t.baseline,
             Scorer::Hybrid => s.hybrid,
+            Scorer::Calibrated => t.calibrated.unwrap_or(s.hybrid),
         }
     }
 }
@@ -278,6 +294,7 @@ pub fn generalisation(
     objects: &[TestObject],
     physics: &PhysicsParams,
     params: &GeneralisationParams,
+    calibration: Option<&graspmatch_core::Calibration>,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Outcome, ExperimentError> {
     let view = db.view()?;
@@ -294,10 +311,30 @@ pub fn generalisation(
         .collect();
     counts.sort_unstable();
     counts.dedup();
-    let subs: Vec<GridDatabase> = counts
+    let subsets: Vec<Vec<usize>> = counts
         .iter()
-        .map(|&c| sub_database(&view, &ranges, &object_subset(total, c, params.seed)))
+        .map(|&c| object_subset(total, c, params.seed))
+        .collect();
+    let subs: Vec<GridDatabase> = subsets
+        .iter()
+        .map(|objs| sub_database(&view, &ranges, objs))
         .collect::<Result<_, _>>()?;
+    // Where each database object's entries sit in each database scored (sub-databases
+    // first, the whole one last), to leave a held-out training object's grasps out.
+    let mut placement: Vec<Vec<Option<std::ops::Range<u32>>>> = subsets
+        .iter()
+        .map(|objs| {
+            let mut at = vec![None; total];
+            let mut start = 0u32;
+            for &o in objs {
+                let len = ranges[o].end - ranges[o].start;
+                at[o] = Some(start..start + len);
+                start += len;
+            }
+            at
+        })
+        .collect();
+    placement.push(ranges.iter().cloned().map(Some).collect());
     let mut matchers: Vec<Matcher<'_>> = subs
         .iter()
         .map(|g| Matcher::new(g.view(), config.clone(), &gripper))
@@ -376,8 +413,13 @@ pub fn generalisation(
                     let scores = matchers
                         .iter()
                         .zip(&db_objects)
-                        .map(|(m, &n)| {
-                            let e = m.evaluate_with(&q, MatchMode::Pruned)?;
+                        .zip(&placement)
+                        .map(|((m, &n), at)| {
+                            let left_out = object
+                                .held_out
+                                .and_then(|h| at.get(h).cloned().flatten())
+                                .unwrap_or(0..0);
+                            let e = m.evaluate_excluding(&q, MatchMode::Pruned, left_out)?;
                             Ok(GraspScore {
                                 db_objects: n,
                                 matching: e.score,
@@ -393,7 +435,15 @@ pub fn generalisation(
                         &physics.trial,
                         scene_seed.wrapping_mul(31).wrapping_add(i as u64),
                     );
+                    let calibrated = calibration.zip(scores.last()).map(|(c, s)| {
+                        c.probability(&graspmatch_core::Features {
+                            matching: s.matching,
+                            baseline: base,
+                            known_fraction: known,
+                        })
+                    });
                     Ok(Trial {
+                        calibrated,
                         object: o as u32,
                         family: object.family.clone(),
                         scene,
@@ -419,6 +469,32 @@ pub fn generalisation(
         db_objects,
         config: config.clone(),
     })
+}
+
+/// Fits a calibration of the probability of holding on `outcome`'s grasps (their scores
+/// against the whole database): a logistic model of the matching score, the baseline's and
+/// the known share of the grid, lightly penalised.
+pub fn fit_calibration(outcome: &Outcome) -> Result<graspmatch_core::Calibration, ExperimentError> {
+    use graspmatch_core::{Calibration, Feature, Features};
+    let samples: Vec<(Features, bool)> = outcome
+        .trials
+        .iter()
+        .map(|t| {
+            (
+                Features {
+                    matching: t.full().matching,
+                    baseline: t.baseline,
+                    known_fraction: t.known_fraction,
+                },
+                t.holds(),
+            )
+        })
+        .collect();
+    Ok(Calibration::fit(
+        &[Feature::Matching, Feature::Baseline, Feature::KnownFraction],
+        &samples,
+        1.0,
+    )?)
 }
 
 /// Summary figures of one scorer on a set of trials.
@@ -540,7 +616,23 @@ pub fn markdown(outcome: &Outcome, title: &str) -> String {
         all.len(),
         outcome.db_objects.last().copied().unwrap_or(0)
     );
-    md.push_str("| grasps | kind | held | ran | matching AUC | baseline AUC | hybrid AUC | matching AP | baseline AP | hybrid AP |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    let calibrated = all.iter().any(|t| t.calibrated.is_some());
+    let scorers: Vec<Scorer> = Scorer::ALL
+        .into_iter()
+        .filter(|&s| calibrated || s != Scorer::Calibrated)
+        .collect();
+    let head: Vec<String> = scorers
+        .iter()
+        .map(|s| format!("{} AUC", s.name()))
+        .collect();
+    let head_ap: Vec<String> = scorers.iter().map(|s| format!("{} AP", s.name())).collect();
+    let _ = writeln!(
+        md,
+        "| grasps | kind | held | ran | {} | {} |\n|---|---|---|---|{}",
+        head.join(" | "),
+        head_ap.join(" | "),
+        "---|".repeat(2 * scorers.len())
+    );
     let mut groups: Vec<(&str, Vec<&Trial>)> = vec![("all", all.clone())];
     for k in Kind::ALL {
         groups.push((
@@ -583,14 +675,16 @@ pub fn markdown(outcome: &Outcome, title: &str) -> String {
         .map(|v| v.1 as f64 / v.0 as f64)
         .sum::<f64>()
         / n;
+    let tops: Vec<String> = scorers
+        .iter()
+        .map(|&sc| format!("{} {}", sc.name(), f3(top1(&all, |t| sc.of(t, full)))))
+        .collect();
     let _ = writeln!(
         md,
-        "\nBest-scored planner candidate per scene holds ({} scenes with candidates): matching {}, \
-         baseline {}, hybrid {}; a random candidate {random:.3}; the best possible {oracle:.3}.\n",
+        "\nBest-scored planner candidate per scene holds ({} scenes with candidates): {}; \
+         a random candidate {random:.3}; the best possible {oracle:.3}.\n",
         scenes.len(),
-        f3(top1(&all, |t| Scorer::Matching.of(t, full))),
-        f3(top1(&all, |t| Scorer::Baseline.of(t, full))),
-        f3(top1(&all, |t| Scorer::Hybrid.of(t, full))),
+        tops.join(", "),
     );
     md.push_str("Calibration (all grasps): expected calibration error and the largest gap between mean score and share held over bins of 10 or more grasps.\n\n| scorer | ECE | largest gap |\n|---|---|---|\n");
     for sc in Scorer::ALL {
@@ -664,7 +758,11 @@ pub fn write_report(dir: &std::path::Path, outcome: &Outcome) -> Result<String, 
         "perfectly calibrated".to_string(),
         vec![(0.0, 0.0), (1.0, 1.0)],
     )];
+    let calibrated = all.iter().any(|t| t.calibrated.is_some());
     for sc in Scorer::ALL {
+        if sc == Scorer::Calibrated && !calibrated {
+            continue;
+        }
         let pairs: Vec<(f64, bool)> = all.iter().map(|t| (sc.of(t, full), t.holds())).collect();
         let pts: Vec<(f64, f64)> = reliability(&pairs)
             .iter()
@@ -735,6 +833,7 @@ mod tests {
             ran: true,
             baseline: 1.0 - score,
             known_fraction: 0.5,
+            calibrated: None,
             scores: vec![GraspScore {
                 db_objects: 1,
                 matching: score,

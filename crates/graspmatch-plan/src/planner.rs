@@ -58,6 +58,8 @@ pub struct PlanParams {
     /// metres: the grid test sees surfaces at cell resolution (3 mm at the paper's size),
     /// and a grasp that grazes the object within a cell would collide through sensor noise.
     pub clearance_m: f32,
+    /// The calibration [`PlanScore::Probability`] ranks by.
+    pub calibration: Option<graspmatch_core::Calibration>,
 }
 
 /// The score [`plan`] ranks candidates by.
@@ -71,6 +73,9 @@ pub enum PlanScore {
     /// new-object benchmark.
     #[default]
     Hybrid,
+    /// The calibrated probability of holding ([`PlanParams::calibration`]; the hybrid when
+    /// there is none).
+    Probability,
 }
 
 impl Default for PlanParams {
@@ -92,6 +97,7 @@ impl Default for PlanParams {
             nms_angle_rad: 0.35,
             score: PlanScore::Hybrid,
             clearance_m: 0.001,
+            calibration: None,
         }
     }
 }
@@ -243,9 +249,14 @@ pub fn plan(
     let ranked: Vec<f64> = evals
         .iter()
         .zip(&base)
-        .map(|(e, &b)| match params.score {
-            PlanScore::Matching => e.score,
-            PlanScore::Hybrid => graspmatch_core::hybrid_score(e.score, b),
+        .map(|(e, &b)| match (params.score, &params.calibration) {
+            (PlanScore::Matching, _) => e.score,
+            (PlanScore::Probability, Some(c)) => c.probability(&graspmatch_core::Features {
+                matching: e.score,
+                baseline: b,
+                known_fraction: e.known_fraction,
+            }),
+            _ => graspmatch_core::hybrid_score(e.score, b),
         })
         .collect();
     timings.matching = t.elapsed();

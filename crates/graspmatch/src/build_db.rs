@@ -1,6 +1,6 @@
 //! `graspmatch build-db`: object meshes to a feature database.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -94,6 +94,11 @@ enum Outcome {
 
 /// Runs `build-db`.
 pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
+    if args.score == crate::cli::ScoreArg::Probability {
+        bail!(
+            "--score probability: a calibration is fitted after the build (graspmatch db calibrate)"
+        );
+    }
     let config = crate::params::load(&args.source)?;
     let spec = config.spec()?;
     let gripper = crate::gripper_arg::load(&args.gripper)?;
@@ -242,7 +247,7 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
         "matching": config,
         "score": match args.score {
             crate::cli::ScoreArg::Matching => "matching",
-            crate::cli::ScoreArg::Hybrid => "hybrid",
+            _ => "hybrid",
         },
         "settings_version": crate::params::SETTINGS_VERSION,
         "physics": physics,
@@ -303,6 +308,23 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
             t.trial_count as f64 / t.wall.as_secs_f64().max(1e-9),
             t.decomposition.as_secs_f64()
         );
+    }
+    Ok(())
+}
+
+/// Refuses an output path that is one of the inputs (the output is written by a rename
+/// over it, which would replace the input).
+pub fn refuse_overwriting_input(out: &Path, inputs: &[PathBuf]) -> anyhow::Result<()> {
+    let Ok(o) = out.canonicalize() else {
+        return Ok(()); // does not exist yet
+    };
+    for i in inputs {
+        if i.canonicalize().is_ok_and(|c| c == o) {
+            bail!(
+                "{}: --out is an input; write to another file",
+                out.display()
+            );
+        }
     }
     Ok(())
 }

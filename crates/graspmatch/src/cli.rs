@@ -148,6 +148,8 @@ pub enum ScoreArg {
     Matching,
     /// The mean of the graspable feature score and the baseline's.
     Hybrid,
+    /// The calibrated probability that the grasp holds (databases made by `db calibrate`).
+    Probability,
 }
 
 /// `build-db --labels`.
@@ -210,6 +212,10 @@ pub enum DbCommand {
     },
     /// Merge databases with the same grid, gripper and labels into one.
     Merge(DbMergeArgs),
+    /// Fit the probability that a grasp holds on training objects (one noisy view each,
+    /// physics trials, their own grasps left out of matching) and write the database with
+    /// the model in it: `evaluate` and `plan` then score by it (`--score probability`).
+    Calibrate(CalibrateArgs),
 }
 
 /// Arguments of `graspmatch db merge`.
@@ -492,19 +498,13 @@ pub enum ExperimentCommand {
     Labels(LabelsExperimentArgs),
 }
 
-/// Arguments of `experiment generalisation`.
-#[derive(Debug, Args)]
-pub struct GeneralisationArgs {
-    /// The database (it must not hold the test objects: checked by file digest).
-    #[arg(long)]
-    pub db: PathBuf,
-    /// Test meshes (files or folders): objects the database was not built from.
-    #[arg(long, required = true, num_args = 1..)]
-    pub objects: Vec<PathBuf>,
-    /// Factor from the test meshes' units to metres.
+/// The scenes and grasps of the new-object benchmark (and of calibration).
+#[derive(Debug, Clone, Args)]
+pub struct SceneArgs {
+    /// Factor from the meshes' units to metres.
     #[arg(long, default_value_t = 1.0)]
     pub scale: f32,
-    /// Scenes (views) per test object.
+    /// Scenes (views) per object.
     #[arg(long, default_value_t = 1)]
     pub views: usize,
     /// Planner candidates scored (and tried) per scene.
@@ -516,9 +516,6 @@ pub struct GeneralisationArgs {
     /// Random grasps per scene.
     #[arg(long, default_value_t = 12)]
     pub random: usize,
-    /// Sub-database sizes, in objects (the whole database is always scored too).
-    #[arg(long, value_delimiter = ',', default_values_t = vec![10usize, 100, 1000])]
-    pub object_counts: Vec<usize>,
     /// Noise model: none, kinect or stereo.
     #[arg(long, default_value = "kinect")]
     pub noise: String,
@@ -528,15 +525,50 @@ pub struct GeneralisationArgs {
     /// Physics trial parameters.
     #[command(flatten)]
     pub physics: PhysicsArgs,
-    /// Where to write generalisation.md, generalisation.json and the plots.
-    #[arg(long, default_value = "experiments")]
-    pub out_dir: PathBuf,
     /// Which of the database's labels to match with.
     #[arg(long, value_enum, default_value = "stored")]
     pub match_labels: MatchLabelsArg,
     /// Matching parameters (default: the database's).
     #[command(flatten)]
     pub source: ParamsSource,
+}
+
+/// Arguments of `experiment generalisation`.
+#[derive(Debug, Args)]
+pub struct GeneralisationArgs {
+    /// The database (it must not hold the test objects: checked by file digest).
+    #[arg(long)]
+    pub db: PathBuf,
+    /// Test meshes (files or folders): objects the database was not built from.
+    #[arg(long, required = true, num_args = 1..)]
+    pub objects: Vec<PathBuf>,
+    /// Sub-database sizes, in objects (the whole database is always scored too).
+    #[arg(long, value_delimiter = ',', default_values_t = vec![10usize, 100, 1000])]
+    pub object_counts: Vec<usize>,
+    /// Where to write generalisation.md, generalisation.json and the plots.
+    #[arg(long, default_value = "experiments")]
+    pub out_dir: PathBuf,
+    /// Scenes, grasps, physics and matching.
+    #[command(flatten)]
+    pub scenes: SceneArgs,
+}
+
+/// Arguments of `db calibrate`.
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// The database.
+    #[arg(long)]
+    pub db: PathBuf,
+    /// Training meshes the database was built from (matched by digest): each is scanned,
+    /// its grasps tried in physics, and matched with its own grasps left out.
+    #[arg(long, required = true, num_args = 1..)]
+    pub objects: Vec<PathBuf>,
+    /// The calibrated database to write (a copy of --db with the model in its record).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Scenes, grasps, physics and matching.
+    #[command(flatten)]
+    pub scenes: SceneArgs,
 }
 
 /// Arguments of `experiment labels`.

@@ -20,6 +20,7 @@ pub fn run(cmd: DbCommand) -> anyhow::Result<()> {
             Ok(())
         }
         DbCommand::Merge(args) => merge(args),
+        DbCommand::Calibrate(args) => crate::experiment::calibrate(&args),
     }
 }
 

@@ -36,13 +36,50 @@ pub fn score(
     Ok((matcher.evaluate_many(&p, mode)?, base))
 }
 
-/// The scores file of `evals` and the baseline scores `base`; with `hybrid`, each score is
-/// the mean of the two.
+/// What a scores file's `score` is.
+#[derive(Debug, Clone)]
+pub enum Written {
+    /// The graspable feature score.
+    Matching,
+    /// The mean of it and the baseline's.
+    Hybrid,
+    /// The calibrated probability of holding.
+    Probability(graspmatch_core::Calibration),
+}
+
+impl Written {
+    /// What `score` names for `db` (its calibration read when asked for).
+    pub fn for_db(score: ScoreArg, db: &Database) -> anyhow::Result<Self> {
+        Ok(match score {
+            ScoreArg::Matching => Written::Matching,
+            ScoreArg::Hybrid => Written::Hybrid,
+            ScoreArg::Probability => match crate::params::calibration_for_db(db)? {
+                Some(c) => Written::Probability(c),
+                None => bail!("{}: not calibrated", db.path().display()),
+            },
+        })
+    }
+
+    /// The score of evaluation `e` whose baseline score is `b`.
+    pub fn of(&self, e: &Evaluation, b: f64) -> f64 {
+        match self {
+            Written::Matching => e.score,
+            Written::Hybrid => graspmatch_core::hybrid_score(e.score, b),
+            Written::Probability(c) => c.probability(&graspmatch_core::Features {
+                matching: e.score,
+                baseline: b,
+                known_fraction: e.known_fraction,
+            }),
+        }
+    }
+}
+
+/// The scores file of `evals` and the baseline scores `base`, each `score` as `written`.
 pub fn scores_file(
     grasps: &[Grasp],
     evals: &[Evaluation],
     base: &[f64],
-    hybrid: bool,
+    written: &Written,
 ) -> ScoresFile {
     ScoresFile {
         scores: grasps
@@ -51,11 +88,7 @@ pub fn scores_file(
             .zip(base)
             .map(|((g, e), &b)| ScoreRecord {
                 id: g.id.clone(),
-                score: if hybrid {
-                    graspmatch_core::hybrid_score(e.score, b)
-                } else {
-                    e.score
-                },
+                score: written.of(e, b),
                 baseline: Some(b),
                 status: e.status,
                 known_fraction: e.known_fraction,
@@ -122,7 +155,7 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
             &grasps,
             &evals,
             &base,
-            crate::params::score_for_db(args.score, &db) == ScoreArg::Hybrid,
+            &Written::for_db(crate::params::score_for_db(args.score, &db)?, &db)?,
         ),
     )
 }

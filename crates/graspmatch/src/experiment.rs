@@ -58,28 +58,48 @@ pub fn run(cmd: ExperimentCommand) -> anyhow::Result<()> {
     }
 }
 
-/// `experiment generalisation`: the new-object benchmark.
-pub fn generalisation(a: &crate::cli::GeneralisationArgs) -> anyhow::Result<()> {
-    use graspmatch_eval::generalisation::{GeneralisationParams, TestObject, write_report};
-    let db = Database::open(&a.db)?;
-    let matcher = crate::evaluate::open_matcher(&db, &a.source, a.match_labels.set(), None)?;
+/// Which meshes a benchmark run takes: new to the database, or training objects it holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Held {
+    /// Test objects: refused if the database was built from them.
+    MustBeNew,
+    /// Training objects: refused unless the database was built from them; their own
+    /// grasps are left out of matching.
+    MustBeHeld,
+}
+
+/// The benchmark's scenes on `paths` against `db`: meshes checked by digest against the
+/// database's sources (`held` says which way), scanned, tried in physics and scored.
+pub fn benchmark_scenes(
+    db: &Database,
+    paths: &[PathBuf],
+    held: Held,
+    object_counts: &[usize],
+    a: &crate::cli::SceneArgs,
+    calibration: Option<&graspmatch_core::Calibration>,
+) -> anyhow::Result<graspmatch_eval::generalisation::Outcome> {
+    use graspmatch_eval::generalisation::{GeneralisationParams, TestObject};
+    let matcher = crate::evaluate::open_matcher(db, &a.source, a.match_labels.set(), None)?;
     let physics = crate::physics_labels::load_params(&a.physics)?;
     let noise = crate::scan_cmd::noise_model(&a.noise)?;
-    let held: std::collections::HashSet<&str> = db
-        .metadata()
-        .sources
-        .iter()
-        .map(|s| s.digest.as_str())
-        .collect();
+    let sources = &db.metadata().sources;
     let mut objects = Vec::new();
-    for f in crate::build_db::collect_meshes(&a.objects)? {
+    for f in crate::build_db::collect_meshes(paths)? {
         let bytes = std::fs::read(&f).with_context(|| f.display().to_string())?;
-        if held.contains(format!("{:08x}", crc32fast::hash(&bytes)).as_str()) {
-            bail!(
+        let digest = format!("{:08x}", crc32fast::hash(&bytes));
+        let index = sources.iter().position(|s| s.digest == digest);
+        match (held, index) {
+            (Held::MustBeNew, Some(_)) => bail!(
                 "{}: the database {} was built from this mesh: a test object must be new to it",
                 f.display(),
-                a.db.display()
-            );
+                db.path().display()
+            ),
+            (Held::MustBeHeld, None) => bail!(
+                "{}: not a mesh the database {} was built from (digest differs)",
+                f.display(),
+                db.path().display()
+            ),
+            _ => {}
         }
         let name = f
             .file_name()
@@ -90,6 +110,7 @@ pub fn generalisation(a: &crate::cli::GeneralisationArgs) -> anyhow::Result<()> 
             name,
             family,
             mesh: Mesh::load(&f, a.scale)?,
+            held_out: index,
         });
     }
     let params = GeneralisationParams {
@@ -99,21 +120,91 @@ pub fn generalisation(a: &crate::cli::GeneralisationArgs) -> anyhow::Result<()> 
         random: a.random,
         noise,
         seed: a.seed,
-        object_counts: a.object_counts.clone(),
+        object_counts: object_counts.to_vec(),
     };
     let bar = crate::progress::bar((objects.len() * a.views.max(1)) as u64, "scenes");
     let outcome = graspmatch_eval::generalisation::generalisation(
-        &db,
+        db,
         matcher.config(),
         &objects,
         &physics,
         &params,
+        calibration,
         &|| bar.inc(1),
     )?;
     bar.finish_and_clear();
-    let md = write_report(&a.out_dir, &outcome)?;
+    Ok(outcome)
+}
+
+/// `experiment generalisation`: the new-object benchmark.
+pub fn generalisation(a: &crate::cli::GeneralisationArgs) -> anyhow::Result<()> {
+    let db = Database::open(&a.db)?;
+    let calibration = crate::params::calibration_for_db(&db)?;
+    let outcome = benchmark_scenes(
+        &db,
+        &a.objects,
+        Held::MustBeNew,
+        &a.object_counts,
+        &a.scenes,
+        calibration.as_ref(),
+    )?;
+    let md = graspmatch_eval::generalisation::write_report(&a.out_dir, &outcome)?;
     print!("{md}");
     println!("wrote {}", a.out_dir.join("generalisation.md").display());
+    Ok(())
+}
+
+/// `db calibrate`: fits the probability of holding on training objects and writes the
+/// database with the model in its build record.
+pub fn calibrate(a: &crate::cli::CalibrateArgs) -> anyhow::Result<()> {
+    let db = Database::open(&a.db)?;
+    crate::build_db::refuse_overwriting_input(&a.out, std::slice::from_ref(&a.db))?;
+    let outcome = benchmark_scenes(&db, &a.objects, Held::MustBeHeld, &[], &a.scenes, None)?;
+    let model = graspmatch_eval::generalisation::fit_calibration(&outcome)
+        .with_context(|| a.db.display().to_string())?;
+    // The fit's own figures, on the training grasps (an optimistic view).
+    let calibrated = graspmatch_eval::generalisation::Outcome {
+        trials: outcome
+            .trials
+            .iter()
+            .map(|t| {
+                let mut t = t.clone();
+                t.calibrated = Some(model.probability(&graspmatch_core::Features {
+                    matching: t.full().matching,
+                    baseline: t.baseline,
+                    known_fraction: t.known_fraction,
+                }));
+                t
+            })
+            .collect(),
+        ..outcome
+    };
+    let refs: Vec<&graspmatch_eval::generalisation::Trial> = calibrated.trials.iter().collect();
+    let fit = graspmatch_eval::generalisation::summarise(
+        &refs,
+        graspmatch_eval::generalisation::Scorer::Calibrated,
+        0,
+    );
+    let mut build = db.metadata().build.clone();
+    if !build.is_object() {
+        build = serde_json::json!({ "parts": build });
+    }
+    build["calibration"] = serde_json::to_value(&model)?;
+    build["calibration_objects"] = serde_json::json!(a.objects.len());
+    graspmatch_db::copy_with_build(&db, build, &a.out)?;
+    println!(
+        "calibrated on {} grasps of {} scenes: p = sigmoid({:.3} + {:.3} matching + {:.3} baseline + {:.3} known); \
+         on them ROC AUC {}, ECE {}",
+        model.fitted_on,
+        calibrated.scenes,
+        model.bias,
+        model.weights.first().copied().unwrap_or(0.0),
+        model.weights.get(1).copied().unwrap_or(0.0),
+        model.weights.get(2).copied().unwrap_or(0.0),
+        fit.roc_auc.map_or("n/a".into(), |x| format!("{x:.3}")),
+        fit.ece.map_or("n/a".into(), |x| format!("{x:.3}")),
+    );
+    println!("wrote {}", a.out.display());
     Ok(())
 }
 

@@ -95,19 +95,52 @@ pub fn load_for_db(
     }
 }
 
+/// The calibration `db` records (`db calibrate`), if any; one that cannot be read is an
+/// error naming the database.
+pub fn calibration_for_db(
+    db: &graspmatch_db::Database,
+) -> anyhow::Result<Option<graspmatch_core::Calibration>> {
+    let Some(v) = db.metadata().build.get("calibration") else {
+        return Ok(None);
+    };
+    serde_json::from_value::<graspmatch_core::Calibration>(v.clone())
+        .map_err(anyhow::Error::from)
+        .and_then(|c| Ok(c.validated()?))
+        .map(Some)
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "{}: the calibration it records cannot be used ({e})",
+                db.path().display()
+            )
+        })
+}
+
 /// The score to write or rank by: `arg` when given, else the one `db` records, else the
-/// hybrid (the best on the new-object benchmark).
+/// calibrated probability when `db` holds a calibration, else the hybrid (the best
+/// uncalibrated score on the new-object benchmark). Asking for the probability of a
+/// database without a calibration is an error.
 pub fn score_for_db(
     arg: Option<crate::cli::ScoreArg>,
     db: &graspmatch_db::Database,
-) -> crate::cli::ScoreArg {
+) -> anyhow::Result<crate::cli::ScoreArg> {
     use crate::cli::ScoreArg;
-    arg.unwrap_or_else(
-        || match db.metadata().build.get("score").and_then(|v| v.as_str()) {
-            Some("matching") => ScoreArg::Matching,
-            _ => ScoreArg::Hybrid,
-        },
-    )
+    let calibrated = calibration_for_db(db)?.is_some();
+    let score =
+        arg.unwrap_or_else(
+            || match db.metadata().build.get("score").and_then(|v| v.as_str()) {
+                Some("matching") => ScoreArg::Matching,
+                Some("hybrid") if !calibrated => ScoreArg::Hybrid,
+                _ if calibrated => ScoreArg::Probability,
+                _ => ScoreArg::Hybrid,
+            },
+        );
+    if score == ScoreArg::Probability && !calibrated {
+        anyhow::bail!(
+            "{}: --score probability needs a calibrated database (graspmatch db calibrate)",
+            db.path().display()
+        );
+    }
+    Ok(score)
 }
 
 #[cfg(test)]
@@ -154,8 +187,15 @@ mod tests {
             serde_json::json!({ "matching": paper, "settings_version": SETTINGS_VERSION, "score": "matching" }),
         );
         assert_eq!(load_for_db(&none(), &new).expect("new"), paper);
-        assert_eq!(score_for_db(None, &new), crate::cli::ScoreArg::Matching);
-        assert_eq!(score_for_db(None, &old), crate::cli::ScoreArg::Hybrid);
+        assert_eq!(
+            score_for_db(None, &new).expect("score"),
+            crate::cli::ScoreArg::Matching
+        );
+        assert_eq!(
+            score_for_db(None, &old).expect("score"),
+            crate::cli::ScoreArg::Hybrid
+        );
+        assert!(score_for_db(Some(crate::cli::ScoreArg::Probability), &old).is_err());
         // No record: the default. An unreadable record: an error naming the file.
         let bare = db_with("bare", serde_json::json!({}));
         assert_eq!(load_for_db(&none(), &bare).expect("bare"), recommended);

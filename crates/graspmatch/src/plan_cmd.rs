@@ -37,10 +37,12 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
         seed: args.seed,
         region,
         cluster: args.cluster,
-        score: match crate::params::score_for_db(args.score, &db) {
+        score: match crate::params::score_for_db(args.score, &db)? {
             crate::cli::ScoreArg::Matching => PlanScore::Matching,
             crate::cli::ScoreArg::Hybrid => PlanScore::Hybrid,
+            crate::cli::ScoreArg::Probability => PlanScore::Probability,
         },
+        calibration: crate::params::calibration_for_db(&db)?,
         ..PlanParams::default()
     };
     let result = plan(&obs, &matcher, &gripper, &params)?;

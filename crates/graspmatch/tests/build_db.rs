@@ -692,4 +692,69 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
     let o = run(&objects.join("box.stl"));
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("box.stl"));
+    // Calibration on the training objects (their own grasps left out), then the benchmark
+    // reports the calibrated probability beside the other scores.
+    let cal = out.join("calibrated.gmdb");
+    let o = graspmatch(&[
+        "db",
+        "calibrate",
+        "--db",
+        s(&db),
+        "--objects",
+        s(&objects),
+        "--out",
+        s(&cal),
+        "--planner",
+        "10",
+        "--perturbed",
+        "4",
+        "--random",
+        "4",
+        "--trials",
+        "1",
+        "--views",
+        "2",
+        "--preset",
+        "relaxed",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = graspmatch(&["db", "verify", s(&cal)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = graspmatch(&[
+        "experiment",
+        "generalisation",
+        "--db",
+        s(&cal),
+        "--objects",
+        s(&test),
+        "--planner",
+        "6",
+        "--perturbed",
+        "2",
+        "--random",
+        "2",
+        "--object-counts",
+        "1",
+        "--trials",
+        "1",
+        "--preset",
+        "relaxed",
+        "--out-dir",
+        s(&out),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(out.join("generalisation.md")).expect("md");
+    assert!(md.contains("calibrated AUC"), "{md}");
+    // A test object is not a training object.
+    let o = graspmatch(&[
+        "db",
+        "calibrate",
+        "--db",
+        s(&db),
+        "--objects",
+        s(&test),
+        "--out",
+        s(&cal),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
 }

@@ -1,0 +1,266 @@
+//! Calibration: the graspable feature score and the baseline's turned into a probability
+//! that the grasp holds.
+//!
+//! The graspable feature score is a vote of labelled neighbours, not a probability: on
+//! objects the database never held its neighbours are farther, and what holds in physics
+//! is not exactly what the quality metric called good. A logistic model of a few features
+//! of the evaluation, fitted on physics outcomes of grasps of *training* objects matched
+//! with their own object left out, maps the scores to a probability of holding whose
+//! reliability curve can be checked (`experiment generalisation`).
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::CoreError;
+
+/// A feature of an evaluation the calibration model reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Feature {
+    /// The graspable feature score, in [0, 1].
+    Matching,
+    /// The database-free baseline's score, in [0, 1].
+    Baseline,
+    /// The share of the query grid's cells that were observed, in [0, 1].
+    KnownFraction,
+}
+
+/// The features of one evaluation, in the order of [`Feature`]'s variants.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Features {
+    /// The graspable feature score.
+    pub matching: f64,
+    /// The baseline's score.
+    pub baseline: f64,
+    /// The share of the grid known.
+    pub known_fraction: f64,
+}
+
+impl Features {
+    /// The value of `f`.
+    pub fn get(&self, f: Feature) -> f64 {
+        match f {
+            Feature::Matching => self.matching,
+            Feature::Baseline => self.baseline,
+            Feature::KnownFraction => self.known_fraction,
+        }
+    }
+}
+
+/// A logistic model: `p = 1 / (1 + exp(-(bias + Σ weight_i · feature_i)))`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Calibration {
+    /// The features read, in order.
+    pub features: Vec<Feature>,
+    /// One weight per feature.
+    pub weights: Vec<f64>,
+    /// The intercept.
+    pub bias: f64,
+    /// Grasps it was fitted on.
+    pub fitted_on: usize,
+}
+
+impl Calibration {
+    /// Checks that there is one finite weight per feature and a finite bias.
+    pub fn validated(self) -> Result<Self, CoreError> {
+        if self.features.len() != self.weights.len()
+            || self.features.is_empty()
+            || !self.bias.is_finite()
+            || self.weights.iter().any(|w| !w.is_finite())
+        {
+            return Err(CoreError::InvalidCalibration(
+                "a calibration needs one finite weight per feature and a finite bias".into(),
+            ));
+        }
+        Ok(self)
+    }
+
+    /// The probability that a grasp with features `x` holds, in (0, 1).
+    pub fn probability(&self, x: &Features) -> f64 {
+        let z = self.bias
+            + self
+                .features
+                .iter()
+                .zip(&self.weights)
+                .map(|(&f, w)| w * x.get(f))
+                .sum::<f64>();
+        sigmoid(z)
+    }
+
+    /// Fits the model on `samples` of `(features, held)` by Newton's method on the
+    /// log-likelihood with an L2 penalty of `ridge` on the weights (not the bias), which
+    /// keeps the fit finite when the classes separate. Fails on fewer than 10 samples or a
+    /// single class.
+    pub fn fit(
+        features: &[Feature],
+        samples: &[(Features, bool)],
+        ridge: f64,
+    ) -> Result<Self, CoreError> {
+        let positives = samples.iter().filter(|s| s.1).count();
+        if samples.len() < 10 || positives == 0 || positives == samples.len() {
+            return Err(CoreError::InvalidCalibration(format!(
+                "calibration needs at least 10 grasps of both outcomes ({} given, {positives} held)",
+                samples.len()
+            )));
+        }
+        let d = features.len() + 1;
+        let row = |x: &Features| -> Vec<f64> {
+            std::iter::once(1.0)
+                .chain(features.iter().map(|&f| x.get(f)))
+                .collect()
+        };
+        let rows: Vec<(Vec<f64>, f64)> = samples
+            .iter()
+            .map(|(x, y)| (row(x), if *y { 1.0 } else { 0.0 }))
+            .collect();
+        let mut beta = vec![0.0; d];
+        for _ in 0..50 {
+            let mut grad = vec![0.0; d];
+            let mut hess = vec![vec![0.0; d]; d];
+            for (x, y) in &rows {
+                let p = sigmoid(dot(&beta, x));
+                let w = (p * (1.0 - p)).max(1e-9);
+                for i in 0..d {
+                    grad[i] += (y - p) * x[i];
+                    for j in 0..d {
+                        hess[i][j] += w * x[i] * x[j];
+                    }
+                }
+            }
+            for i in 1..d {
+                grad[i] -= ridge * beta[i];
+                hess[i][i] += ridge;
+            }
+            let Some(step) = solve(hess, grad) else { break };
+            let size = step.iter().map(|s| s.abs()).fold(0.0, f64::max);
+            for (b, s) in beta.iter_mut().zip(&step) {
+                *b += s;
+            }
+            if size < 1e-10 {
+                break;
+            }
+        }
+        Calibration {
+            features: features.to_vec(),
+            weights: beta[1..].to_vec(),
+            bias: beta[0],
+            fitted_on: samples.len(),
+        }
+        .validated()
+    }
+}
+
+/// The logistic function.
+pub fn sigmoid(z: f64) -> f64 {
+    1.0 / (1.0 + (-z).exp())
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Solves `a · x = b` by Gaussian elimination with partial pivoting; `None` if singular.
+fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
+    let n = b.len();
+    for c in 0..n {
+        let p = (c..n).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
+        if a[p][c].abs() < 1e-12 {
+            return None;
+        }
+        a.swap(c, p);
+        b.swap(c, p);
+        let pivot = a[c].clone();
+        for r in c + 1..n {
+            let f = a[r][c] / pivot[c];
+            for (x, p) in a[r][c..].iter_mut().zip(&pivot[c..]) {
+                *x -= f * p;
+            }
+            b[r] -= f * b[c];
+        }
+    }
+    let mut x = vec![0.0; n];
+    for r in (0..n).rev() {
+        let s: f64 = (r + 1..n).map(|k| a[r][k] * x[k]).sum();
+        x[r] = (b[r] - s) / a[r][r];
+    }
+    Some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn feat(m: f64, b: f64) -> Features {
+        Features {
+            matching: m,
+            baseline: b,
+            known_fraction: 0.5,
+        }
+    }
+
+    /// The penalised log-likelihood the fit maximises.
+    fn objective(c: &Calibration, samples: &[(Features, bool)], ridge: f64) -> f64 {
+        let ll: f64 = samples
+            .iter()
+            .map(|(x, y)| {
+                let p = c.probability(x).clamp(1e-15, 1.0 - 1e-15);
+                if *y { p.ln() } else { (1.0 - p).ln() }
+            })
+            .sum();
+        ll - 0.5 * ridge * c.weights.iter().map(|w| w * w).sum::<f64>()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(32))]
+        /// Newton's fit is the maximum: no small step of any parameter does better
+        /// (the plain reference is the objective itself, probed coordinate by coordinate).
+        #[test]
+        fn the_fit_maximises_the_penalised_likelihood(
+            data in prop::collection::vec((0.0f64..1.0, 0.0f64..1.0, any::<bool>()), 12..80),
+        ) {
+            let samples: Vec<(Features, bool)> =
+                data.iter().map(|&(m, b, y)| (feat(m, b), y)).collect();
+            let held = samples.iter().filter(|s| s.1).count();
+            prop_assume!(held > 0 && held < samples.len());
+            let feats = [Feature::Matching, Feature::Baseline];
+            let c = Calibration::fit(&feats, &samples, 0.1).expect("fit");
+            let best = objective(&c, &samples, 0.1);
+            for i in 0..3 {
+                for h in [-1e-3, 1e-3] {
+                    let mut d = c.clone();
+                    if i == 0 { d.bias += h } else { d.weights[i - 1] += h }
+                    prop_assert!(objective(&d, &samples, 0.1) <= best + 1e-9);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_clear_trend_gets_a_positive_weight_and_calibrated_ends() {
+        // Held with probability equal to the matching score.
+        let mut samples = Vec::new();
+        for i in 0..200 {
+            let m = i as f64 / 199.0;
+            let y = (i * 37 % 100) as f64 / 100.0 < m;
+            samples.push((feat(m, 0.5), y));
+        }
+        let c = Calibration::fit(&[Feature::Matching], &samples, 0.01).expect("fit");
+        assert!(c.weights[0] > 2.0, "{c:?}");
+        assert!(c.probability(&feat(0.0, 0.5)) < 0.2);
+        assert!(c.probability(&feat(1.0, 0.5)) > 0.8);
+    }
+
+    #[test]
+    fn one_class_or_bad_weights_are_refused() {
+        let samples = vec![(feat(0.5, 0.5), true); 20];
+        assert!(Calibration::fit(&[Feature::Matching], &samples, 0.1).is_err());
+        let bad = Calibration {
+            features: vec![Feature::Matching],
+            weights: vec![f64::NAN],
+            bias: 0.0,
+            fitted_on: 1,
+        };
+        assert!(bad.validated().is_err());
+    }
+}
