@@ -212,6 +212,10 @@ pub enum DbCommand {
     },
     /// Merge databases with the same grid, gripper and labels into one.
     Merge(DbMergeArgs),
+    /// Build, once, a general-purpose calibrated database for a gripper from generated
+    /// household objects, kept in a cache folder; later runs print its path. `evaluate`
+    /// and `plan` use it when no --db is given.
+    Default(DefaultDbArgs),
     /// Fit the probability that a grasp holds on training objects (one noisy view each,
     /// physics trials, their own grasps left out of matching) and write the database with
     /// the model in it: `evaluate` and `plan` then score by it (`--score probability`).
@@ -300,9 +304,9 @@ pub struct BenchExtractArgs {
 /// Arguments of `graspmatch evaluate`.
 #[derive(Debug, Args)]
 pub struct EvaluateArgs {
-    /// The database file.
+    /// The database file (default: the one `graspmatch db default` built for the gripper).
     #[arg(long)]
-    pub db: PathBuf,
+    pub db: Option<PathBuf>,
     /// The grasps file.
     #[arg(long)]
     pub grasps: PathBuf,
@@ -553,6 +557,24 @@ pub struct GeneralisationArgs {
     pub scenes: SceneArgs,
 }
 
+/// Arguments of `db default`.
+#[derive(Debug, Args)]
+pub struct DefaultDbArgs {
+    /// Gripper preset (pr2, franka, robotiq-2f85).
+    #[arg(long, default_value = "pr2")]
+    pub gripper: String,
+    /// Generated objects it is built from (1000 take about 25 minutes on 2 cores).
+    #[arg(long, default_value_t = 300)]
+    pub objects: u64,
+    /// The cache folder (default: $GRASPMATCH_CACHE, else $XDG_CACHE_HOME/graspmatch, else
+    /// ~/.cache/graspmatch).
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+    /// Build again even if the cached database exists.
+    #[arg(long)]
+    pub rebuild: bool,
+}
+
 /// Arguments of `db calibrate`.
 #[derive(Debug, Args)]
 pub struct CalibrateArgs {
@@ -735,9 +757,9 @@ pub struct DemoArgs {
 /// Arguments of `graspmatch plan`.
 #[derive(Debug, Args)]
 pub struct PlanArgs {
-    /// The database file.
+    /// The database file (default: the one `graspmatch db default` built for the gripper).
     #[arg(long)]
-    pub db: PathBuf,
+    pub db: Option<PathBuf>,
     /// How many grasps to return, best first.
     #[arg(long, default_value_t = 10)]
     pub top: usize,

@@ -21,6 +21,7 @@ pub fn run(cmd: DbCommand) -> anyhow::Result<()> {
         }
         DbCommand::Merge(args) => merge(args),
         DbCommand::Calibrate(args) => crate::experiment::calibrate(&args),
+        DbCommand::Default(args) => default_db(&args),
     }
 }
 
@@ -137,5 +138,174 @@ fn merge(args: DbMergeArgs) -> anyhow::Result<()> {
         dbs.len(),
         args.out.display()
     );
+    Ok(())
+}
+
+/// The cache folder of default databases: `explicit`, else `$GRASPMATCH_CACHE`, else
+/// `$XDG_CACHE_HOME/graspmatch`, else `~/.cache/graspmatch`.
+pub fn cache_dir(explicit: Option<&std::path::Path>) -> anyhow::Result<std::path::PathBuf> {
+    use std::path::PathBuf;
+    if let Some(p) = explicit {
+        return Ok(p.to_path_buf());
+    }
+    let env = |k: &str| {
+        std::env::var_os(k)
+            .filter(|v| !v.is_empty())
+            .map(PathBuf::from)
+    };
+    if let Some(p) = env("GRASPMATCH_CACHE") {
+        return Ok(p);
+    }
+    if let Some(p) = env("XDG_CACHE_HOME") {
+        return Ok(p.join("graspmatch"));
+    }
+    match env("HOME") {
+        Some(h) => Ok(h.join(".cache").join("graspmatch")),
+        None => bail!("no cache folder: set GRASPMATCH_CACHE or pass --cache"),
+    }
+}
+
+/// File name of the default database of `gripper` built from `objects` generated objects.
+fn default_name(gripper: &str, objects: u64) -> String {
+    let safe: String = gripper
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("default-{safe}-{objects}.gmdb")
+}
+
+/// The database `evaluate` and `plan` use: `given`, else the largest default database of
+/// the `pr2` gripper in the cache; without either, an error that says how to get one.
+pub fn resolve_db(given: Option<&std::path::Path>) -> anyhow::Result<std::path::PathBuf> {
+    if let Some(p) = given {
+        return Ok(p.to_path_buf());
+    }
+    let dir = cache_dir(None)?;
+    let prefix = "default-pr2-";
+    let best = std::fs::read_dir(&dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let n: u64 = name
+                .strip_prefix(prefix)?
+                .strip_suffix(".gmdb")?
+                .parse()
+                .ok()?;
+            Some((n, e.path()))
+        })
+        .max();
+    match best {
+        Some((_, p)) => Ok(p),
+        None => bail!(
+            "no --db given and no default database in {}: build one with `graspmatch db default` \
+             (about 10 minutes on 2 cores), or pass --db",
+            dir.display()
+        ),
+    }
+}
+
+/// `db default`: builds (or finds) the cached general-purpose database of a gripper.
+pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
+    use crate::cli::{BuildDbArgs, CalibrateArgs, LabelsArg, ParamsSource, PhysicsArgs, ScoreArg};
+    if a.objects < 13 || a.objects > 100_000 {
+        bail!(
+            "--objects must be 13 to 100000 (one of each family at least), got {}",
+            a.objects
+        );
+    }
+    crate::gripper_arg::load(&a.gripper)?;
+    let dir = cache_dir(a.cache.as_deref())?;
+    let path = dir.join(default_name(&a.gripper, a.objects));
+    if path.exists() && !a.rebuild {
+        let db = Database::open(&path)?;
+        println!("{} ({} grids; cached)", path.display(), db.len());
+        return Ok(());
+    }
+    std::fs::create_dir_all(&dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+    let objects = dir.join(format!("objects-seed1-{}", a.objects));
+    eprintln!(
+        "graspmatch db default: generating {} objects in {}",
+        a.objects,
+        objects.display()
+    );
+    crate::objects_cmd::generate(crate::cli::GenerateArgs {
+        count: a.objects,
+        first: 0,
+        seed: 1,
+        out: objects.clone(),
+    })?;
+    let raw = dir.join(format!(
+        ".uncalibrated-{}",
+        default_name(&a.gripper, a.objects)
+    ));
+    eprintln!("graspmatch db default: building {}", raw.display());
+    let source = ParamsSource {
+        preset: None,
+        params: None,
+    };
+    crate::build_db::run(BuildDbArgs {
+        objects: vec![objects.clone()],
+        out: raw.clone(),
+        gripper: a.gripper.clone(),
+        seed: 1,
+        scale: 1.0,
+        no_support_plane: false,
+        good: None,
+        bad: None,
+        colliding: None,
+        max_candidates: None,
+        refine_steps: None,
+        dataset: None,
+        labels: LabelsArg::Metric,
+        physics: PhysicsArgs {
+            file: None,
+            trials: None,
+        },
+        score: ScoreArg::Hybrid,
+        source: source.clone(),
+    })?;
+    // Calibrate on two objects of each family (their own grasps left out of matching).
+    let calibration_objects: Vec<std::path::PathBuf> = (0..26.min(a.objects))
+        .map(|i| {
+            let o = graspmatch_geometry::generate::Family::ALL[(i % 13) as usize];
+            objects.join(format!("gen_{i:05}_{}.stl", o.name()))
+        })
+        .filter(|p| p.exists())
+        .collect();
+    eprintln!(
+        "graspmatch db default: calibrating on {} of its objects (one noisy view each, physics trials)",
+        calibration_objects.len()
+    );
+    let r = crate::experiment::calibrate(&CalibrateArgs {
+        db: raw.clone(),
+        objects: calibration_objects,
+        out: path.clone(),
+        scenes: crate::cli::SceneArgs {
+            scale: 1.0,
+            views: 2,
+            planner: 32,
+            perturbed: 12,
+            random: 12,
+            noise: "kinect".into(),
+            seed: 1,
+            physics: PhysicsArgs {
+                file: None,
+                trials: None,
+            },
+            match_labels: crate::cli::MatchLabelsArg::Stored,
+            source,
+        },
+    });
+    let _ = std::fs::remove_file(&raw);
+    r?;
+    println!("{}", path.display());
     Ok(())
 }

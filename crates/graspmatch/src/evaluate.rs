@@ -135,7 +135,7 @@ pub fn open_matcher<'a>(
 
 /// Runs `evaluate`.
 pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
-    let db = Database::open(&args.db)?;
+    let db = Database::open(&crate::db_cmd::resolve_db(args.db.as_deref())?)?;
     let matcher = open_matcher(
         &db,
         &args.source,

@@ -11,7 +11,7 @@ use crate::grasps_io::{GraspRecord, GraspsFile, write_json_out};
 
 /// Runs `plan`.
 pub fn run(args: PlanArgs) -> anyhow::Result<()> {
-    let db = Database::open(&args.db)?;
+    let db = Database::open(&crate::db_cmd::resolve_db(args.db.as_deref())?)?;
     let matcher = crate::evaluate::open_matcher(&db, &args.source, args.match_labels.set(), None)?;
     let gripper = db.metadata().gripper.clone();
     let obs = args.sensor.load()?;

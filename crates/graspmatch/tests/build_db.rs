@@ -758,3 +758,84 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
     ]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn the_default_database_is_built_once_calibrated_and_used_without_db() {
+    let cache = dir("default-cache");
+    let run_default = || graspmatch(&["db", "default", "--objects", "13", "--cache", s(&cache)]);
+    let o = run_default();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let path = cache.join("default-pr2-13.gmdb");
+    assert!(path.exists());
+    // The second time it is found, not built.
+    let o = run_default();
+    assert!(String::from_utf8_lossy(&o.stdout).contains("cached"));
+    // A scene of a generated object it never held, and two grasps.
+    let scan = dir("default-scan");
+    let objs = dir("default-objs");
+    let o = graspmatch(&[
+        "objects",
+        "generate",
+        "--count",
+        "1",
+        "--first",
+        "1",
+        "--seed",
+        "9",
+        "--out",
+        s(&objs),
+    ]);
+    assert!(o.status.success());
+    let o = graspmatch(&[
+        "scan",
+        "--objects",
+        s(&objs.join("gen_00001_cylinder.stl")),
+        "--out-dir",
+        s(&scan),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let grasps = scan.join("grasps.json");
+    std::fs::write(
+        &grasps,
+        r#"{"frame": "world", "grasps": [
+  {"id": "top", "position": [0.0, 0.0, 0.03], "orientation": [0.0, 0.70710678, 0.0, 0.70710678]},
+  {"id": "air", "position": [0.3, 0.3, 0.3], "orientation": [0, 0, 0, 1]}]}"#,
+    )
+    .expect("write");
+    let evaluate = |extra: &[&str]| {
+        let mut args = vec!["evaluate", "--grasps", s(&grasps), "--cloud"];
+        let cloud = scan.join("cloud.pcd");
+        args.push(s(&cloud));
+        args.extend(extra);
+        let o = Command::new(env!("CARGO_BIN_EXE_graspmatch"))
+            .args(&args)
+            .env("GRASPMATCH_CACHE", &cache)
+            .output()
+            .expect("runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+        v["scores"].as_array().expect("scores").clone()
+    };
+    let calibrated = evaluate(&[]);
+    let hybrid = evaluate(&["--score", "hybrid"]);
+    for (c, h) in calibrated.iter().zip(&hybrid) {
+        let p = c["score"].as_f64().expect("score");
+        assert!(p > 0.0 && p < 1.0, "{c}");
+        assert_eq!(c["baseline"], h["baseline"]);
+    }
+    assert_ne!(calibrated[0]["score"], hybrid[0]["score"]);
+    // Without a cache there is nothing to fall back on: one line saying how to get one.
+    let o = Command::new(env!("CARGO_BIN_EXE_graspmatch"))
+        .args([
+            "evaluate",
+            "--grasps",
+            s(&grasps),
+            "--cloud",
+            s(&scan.join("cloud.pcd")),
+        ])
+        .env("GRASPMATCH_CACHE", dir("empty-cache"))
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("graspmatch db default"));
+}
