@@ -133,6 +133,23 @@ pub fn pruned(
     pruned_copies(config, mask, db, &[q.to_vec()])
 }
 
+/// The pruned pool of `q` as the matcher configured by `config` forms it: `q` and the
+/// symmetric copies `config.symmetry` names, pruned together ([`pruned_copies`]).
+pub fn pruned_symmetric(
+    config: &MatchConfig,
+    mask: &GripperMask,
+    db: &DatabaseView<'_>,
+    q: &crate::Pyramid,
+) -> Vec<(u32, f64)> {
+    let copies: Vec<Vec<TriGrid>> = config
+        .symmetry
+        .flips()
+        .iter()
+        .map(|&(y, z)| q.flipped(y, z).levels().to_vec())
+        .collect();
+    pruned_copies(config, mask, db, &copies)
+}
+
 /// Pruning of several copies of one query at once (its symmetric copies, `copies[c]` the
 /// levels of copy `c`): every `(entry, copy)` pair is a candidate, the pairs share each
 /// level's keep count, except at the finest level, which keeps `keep` times the number of

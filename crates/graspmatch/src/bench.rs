@@ -184,11 +184,12 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
     let t = Instant::now();
     let mut ref_pools = Vec::new();
     for q in rq {
-        ref_pools.push(reference::pruned(
+        // With the query's symmetric copies when the preset matches them.
+        ref_pools.push(reference::pruned_symmetric(
             &config,
             matcher.mask(),
             &view,
-            q.levels(),
+            q,
         ));
     }
     let ref_qps = rq.len() as f64 / t.elapsed().as_secs_f64();

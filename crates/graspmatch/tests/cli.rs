@@ -182,3 +182,33 @@ fn objects_generate_is_deterministic_and_writes_a_manifest() {
     assert_eq!(o.status.code(), Some(2));
     let _ = std::fs::remove_dir_all(&base);
 }
+
+#[test]
+fn bench_match_self_check_holds_for_every_preset() {
+    // The bench compares the fast matcher with the plain reference (symmetric copies
+    // included) and fails loudly if they disagree.
+    for preset in [
+        "zhang2011",
+        "zhang2011-20cm",
+        "relaxed",
+        "relaxed-symmetric",
+        "relaxed-symmetric-sharp",
+    ] {
+        let o = graspmatch(&[
+            "bench",
+            "match",
+            "--preset",
+            preset,
+            "--db-grids",
+            "600",
+            "--queries",
+            "10",
+            "--exhaustive-queries",
+            "2",
+            "--reference-queries",
+            "2",
+            "--json",
+        ]);
+        assert!(o.status.success(), "{preset}: {}", stderr(&o));
+    }
+}
