@@ -601,6 +601,40 @@ fn f3(x: Option<f64>) -> String {
     x.map_or("–".into(), |v| format!("{v:.3}"))
 }
 
+/// A short Markdown table of `outcome` against the whole database: per scorer, ROC AUC
+/// on all grasps and on the planner's, top-1 per scene and the calibration error.
+pub fn headline(outcome: &Outcome) -> String {
+    use std::fmt::Write;
+    let full = outcome.db_objects.len().saturating_sub(1);
+    let all: Vec<&Trial> = outcome.trials.iter().collect();
+    let planner: Vec<&Trial> = all
+        .iter()
+        .copied()
+        .filter(|t| t.kind == Kind::Planner)
+        .collect();
+    let calibrated = all.iter().any(|t| t.calibrated.is_some());
+    let mut md = String::from(
+        "| score | ROC AUC, all grasps | ROC AUC, planner's | top-1 per scene | ECE |\n|---|---|---|---|---|\n",
+    );
+    for sc in Scorer::ALL {
+        if sc == Scorer::Calibrated && !calibrated {
+            continue;
+        }
+        let a = summarise(&all, sc, full);
+        let p = summarise(&planner, sc, full);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} |",
+            sc.name(),
+            f3(a.roc_auc),
+            f3(p.roc_auc),
+            f3(a.top1),
+            f3(a.ece)
+        );
+    }
+    md
+}
+
 /// The Markdown report of `outcome`.
 pub fn markdown(outcome: &Outcome, title: &str) -> String {
     use std::fmt::Write;

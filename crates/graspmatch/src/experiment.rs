@@ -673,6 +673,40 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
     }
     eprintln!("graspmatch demo: experiment labels (quality metric against physics trials)");
     let label_md = labels(&db_path, dir)?;
+    // Real use: objects the database never held (one generated object of each family),
+    // one noisy view each, grasps from the planner, perturbed and random, physics as truth.
+    let test = dir.join("test-objects");
+    eprintln!(
+        "graspmatch demo: experiment generalisation (13 new objects, one view each, physics trials)"
+    );
+    graspmatch_geometry::generate::write_set(
+        &test,
+        a.seed.wrapping_add(1),
+        0,
+        13,
+        &|| {},
+        &std::sync::atomic::AtomicBool::new(false),
+    )?;
+    let scenes = crate::cli::SceneArgs {
+        scale: 1.0,
+        views: 1,
+        planner: 24,
+        perturbed: 8,
+        random: 8,
+        noise: "kinect".into(),
+        seed: a.seed,
+        physics: crate::cli::PhysicsArgs {
+            file: None,
+            trials: None,
+        },
+        match_labels: MatchLabelsArg::Stored,
+        source: crate::cli::ParamsSource {
+            preset: None,
+            params: None,
+        },
+    };
+    let outcome = benchmark_scenes(&db, &[test], Held::MustBeNew, &[], &scenes, None)?;
+    graspmatch_eval::generalisation::write_report(dir, &outcome)?;
     write_reports(
         dir,
         "summary",
@@ -691,6 +725,12 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
         .collect::<Vec<_>>()
         .join("\n");
     println!("\nquality metric against physics trials (labels.md):\n{confusion}");
+    println!(
+        "\nnew objects, one noisy view, physics as the truth ({} scenes, {} grasps; generalisation.md):\n{}",
+        outcome.scenes,
+        outcome.trials.len(),
+        graspmatch_eval::generalisation::headline(&outcome)
+    );
     println!(
         "\ngraspmatch demo: done in {:.0} s; report, plots and summary in {}/ (summary.md, summary.json, *.png, *.svg)",
         started.elapsed().as_secs_f64(),
