@@ -76,6 +76,9 @@ pub struct TestObject {
     /// Its index among the database's objects, if the database holds it: its grasps are
     /// then left out of every match.
     pub held_out: Option<usize>,
+    /// Its density, kg/m³, when known (generated objects' manifest); else the physics
+    /// parameters' default.
+    pub density_kg_m3: Option<f32>,
 }
 
 /// Parameters of the benchmark.
@@ -358,7 +361,11 @@ pub fn generalisation(
         let (lo, hi) = placed_mesh.bounds();
         let target = 0.5 * (lo + hi);
         let sim = SimScene::new(&[placed_mesh], Some(0.0))?;
-        let physical = PhysicsObject::new(&object.mesh, &physics.object)
+        let mut object_params = physics.object.clone();
+        if let Some(d) = object.density_kg_m3.filter(|d| d.is_finite() && *d > 0.0) {
+            object_params.density_kg_m3 = d;
+        }
+        let physical = PhysicsObject::new(&object.mesh, &object_params)
             .and_then(|p| p.place(table_from_object))
             .map_err(|e| ExperimentError::Other(format!("{}: {e}", object.name)))?;
         for v in 0..params.views.max(1) {

@@ -84,7 +84,13 @@ pub fn benchmark_scenes(
     let noise = crate::scan_cmd::noise_model(&a.noise)?;
     let sources = &db.metadata().sources;
     let mut objects = Vec::new();
+    let mut manifests: std::collections::HashMap<PathBuf, _> = Default::default();
     for f in crate::build_db::collect_meshes(paths)? {
+        let folder = f.parent().map(Path::to_path_buf).unwrap_or_default();
+        if !manifests.contains_key(&folder) {
+            let m = graspmatch_geometry::generate::read_manifest(&folder)?;
+            manifests.insert(folder.clone(), m);
+        }
         let bytes = std::fs::read(&f).with_context(|| f.display().to_string())?;
         let digest = format!("{:08x}", crc32fast::hash(&bytes));
         let index = sources.iter().position(|s| s.digest == digest);
@@ -106,11 +112,16 @@ pub fn benchmark_scenes(
             .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
         let family = graspmatch_geometry::generate::Family::from_file_name(&name)
             .map_or("ycb".to_string(), |fam| fam.name().to_string());
+        let density_kg_m3 = manifests
+            .get(&folder)
+            .and_then(|m| m.get(&name))
+            .map(|e| e.density_kg_m3);
         objects.push(TestObject {
             name,
             family,
             mesh: Mesh::load(&f, a.scale)?,
             held_out: index,
+            density_kg_m3,
         });
     }
     let params = GeneralisationParams {
