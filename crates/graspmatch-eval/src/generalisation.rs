@@ -728,7 +728,7 @@ pub fn markdown(outcome: &Outcome, title: &str) -> String {
         tops.join(", "),
     );
     md.push_str("Calibration (all grasps): expected calibration error and the largest gap between mean score and share held over bins of 10 or more grasps.\n\n| scorer | ECE | largest gap |\n|---|---|---|\n");
-    for sc in Scorer::ALL {
+    for &sc in &scorers {
         let s = summarise(&all, sc, full);
         let _ = writeln!(
             md,
