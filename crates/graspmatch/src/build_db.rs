@@ -167,15 +167,29 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
     let mut physics_labels = None;
     let mut physics_timings = PhysicsTimings::default();
     if let Some(pp) = &physics {
+        // Generated objects' densities from their folder's manifest (objects.json).
+        let mut manifests = std::collections::HashMap::new();
+        let mut densities = Vec::new();
         let built: Vec<(&Mesh, &ObjectDataset)> = outcomes
             .iter()
             .zip(&meshes)
-            .filter_map(|(o, m)| match o {
-                Outcome::Built(d) => Some((m, d)),
+            .zip(&files)
+            .filter_map(|((o, m), f)| match o {
+                Outcome::Built(d) => Some((m, d, f)),
                 Outcome::Skipped(_) => None,
             })
+            .map(|(m, d, f)| {
+                let folder = f.parent().map(Path::to_path_buf).unwrap_or_default();
+                let manifest = manifests.entry(folder.clone()).or_insert_with(|| {
+                    graspmatch_geometry::generate::read_manifest(&folder).unwrap_or_default()
+                });
+                let name = f.file_name().map(|n| n.to_string_lossy().into_owned());
+                densities.push(name.and_then(|n| manifest.get(&n)).map(|e| e.density_kg_m3));
+                (m, d)
+            })
             .collect();
-        let (labels, t) = label_datasets(&built, &gripper, pp, args.seed, &interrupted)?;
+        let (labels, t) =
+            label_datasets(&built, &densities, &gripper, pp, args.seed, &interrupted)?;
         physics_labels = Some(labels.into_iter());
         physics_timings = t;
     }

@@ -43,10 +43,12 @@ pub struct PhysicsTimings {
     pub wall: Duration,
 }
 
-/// Labels every grasp of every `(mesh, dataset)` pair. Returns, per object, one label per
+/// Labels every grasp of every `(mesh, dataset)` pair, object `o` at density
+/// `densities[o]` when given (else the parameters'). Returns, per object, one label per
 /// sample in order. `seed` makes the perturbations reproducible.
 pub fn label_datasets(
     objects: &[(&Mesh, &ObjectDataset)],
+    densities: &[Option<f32>],
     gripper: &Gripper,
     params: &PhysicsParams,
     seed: u64,
@@ -55,9 +57,14 @@ pub fn label_datasets(
     let started = Instant::now();
     let built: Vec<(Vec<PlacedObject>, Duration)> = objects
         .par_iter()
-        .map(|(mesh, d)| {
+        .enumerate()
+        .map(|(o, (mesh, d))| {
             let t = Instant::now();
-            let object = PhysicsObject::new(mesh, &params.object)?;
+            let mut object_params = params.object.clone();
+            if let Some(density) = densities.get(o).copied().flatten().filter(|x| *x > 0.0) {
+                object_params.density_kg_m3 = density;
+            }
+            let object = PhysicsObject::new(mesh, &object_params)?;
             let placed = d
                 .stable_poses
                 .iter()
