@@ -26,6 +26,15 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    // A closed standard output (`graspmatch ... | head`) ends the process quietly with
+    // status 141, as other Unix tools do, instead of a failed print: Rust starts with
+    // SIGPIPE ignored.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts; no
+    // handler is installed, so nothing can run in signal context.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     // A panic is a bug; still say it on one line.
     std::panic::set_hook(Box::new(|info| {
         let msg = info.to_string().replace('\n', " ");

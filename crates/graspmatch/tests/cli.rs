@@ -212,3 +212,43 @@ fn bench_match_self_check_holds_for_every_preset() {
         assert!(o.status.success(), "{preset}: {}", stderr(&o));
     }
 }
+
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    use std::io::Read;
+    use std::process::Stdio;
+    // `graspmatch params | head -c 1`: the reader goes away after one byte.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_graspmatch"))
+        .args([
+            "bench",
+            "match",
+            "--db-grids",
+            "200",
+            "--queries",
+            "5",
+            "--exhaustive-queries",
+            "1",
+            "--reference-queries",
+            "1",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let mut out = child.stdout.take().expect("stdout");
+    let mut one = [0u8; 1];
+    let _ = out.read(&mut one);
+    drop(out);
+    let status = child.wait().expect("wait");
+    let mut err = String::new();
+    let _ = child
+        .stderr
+        .take()
+        .expect("stderr")
+        .read_to_string(&mut err);
+    assert!(!err.contains("internal error"), "{err}");
+    assert!(
+        status.success() || status.code().is_none(),
+        "{status:?}: {err}"
+    );
+}
