@@ -272,14 +272,25 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
         score: ScoreArg::Hybrid,
         source: source.clone(),
     })?;
-    // Calibrate on two objects of each family (their own grasps left out of matching).
-    let calibration_objects: Vec<std::path::PathBuf> = (0..26.min(a.objects))
-        .map(|i| {
-            let o = graspmatch_geometry::generate::Family::ALL[(i % 13) as usize];
-            objects.join(format!("gen_{i:05}_{}.stl", o.name()))
-        })
-        .filter(|p| p.exists())
+    // Calibrate on two objects of each family that the database holds (the builder skips
+    // objects with no grasp at all).
+    let held: std::collections::HashSet<String> = Database::open(&raw)?
+        .metadata()
+        .sources
+        .iter()
+        .map(|s| s.name.clone())
         .collect();
+    let mut per_family: std::collections::HashMap<&str, usize> = Default::default();
+    let mut calibration_objects = Vec::new();
+    for i in 0..a.objects {
+        let family = graspmatch_geometry::generate::Family::ALL[(i % 13) as usize].name();
+        let name = format!("gen_{i:05}_{family}.stl");
+        let n = per_family.entry(family).or_default();
+        if *n < 2 && held.contains(&name) {
+            *n += 1;
+            calibration_objects.push(objects.join(name));
+        }
+    }
     eprintln!(
         "graspmatch db default: calibrating on {} of its objects (one noisy view each, physics trials)",
         calibration_objects.len()
