@@ -682,24 +682,19 @@ pub fn markdown(outcome: &Outcome, title: &str) -> String {
         ));
     }
     for (name, ts) in &groups {
-        let s: Vec<ScorerSummary> = Scorer::ALL
-            .iter()
-            .map(|&sc| summarise(ts, sc, full))
-            .collect();
+        let s: Vec<ScorerSummary> = scorers.iter().map(|&sc| summarise(ts, sc, full)).collect();
         let held = ts.iter().filter(|t| t.holds()).count();
         let ran = ts.iter().filter(|t| t.ran).count();
+        let aucs: Vec<String> = s.iter().map(|x| f3(x.roc_auc)).collect();
+        let aps: Vec<String> = s.iter().map(|x| f3(x.ap)).collect();
         let _ = writeln!(
             md,
-            "| {} | {name} | {:.0} % | {:.0} % | {} | {} | {} | {} | {} | {} |",
+            "| {} | {name} | {:.0} % | {:.0} % | {} | {} |",
             ts.len(),
             100.0 * held as f64 / ts.len().max(1) as f64,
             100.0 * ran as f64 / ts.len().max(1) as f64,
-            f3(s[0].roc_auc),
-            f3(s[1].roc_auc),
-            f3(s[2].roc_auc),
-            f3(s[0].ap),
-            f3(s[1].ap),
-            f3(s[2].ap)
+            aucs.join(" | "),
+            aps.join(" | ")
         );
     }
     // Top-1 per scene, with what picking at random and an oracle would do.
@@ -756,26 +751,28 @@ pub fn markdown(outcome: &Outcome, title: &str) -> String {
             100.0 * none as f64 / all.len().max(1) as f64
         );
     }
-    md.push_str("\nPer family:\n\n| family | grasps | held | matching AUC | baseline AUC | hybrid AUC | top-1 hybrid | top-1 baseline |\n|---|---|---|---|---|---|---|---|\n");
+    let _ = writeln!(
+        md,
+        "\nPer family:\n\n| family | grasps | held | {} | top-1 {} | top-1 baseline |\n|---|---|---|{}---|---|",
+        head.join(" | "),
+        scorers.last().map_or("", |s| s.name()),
+        "---|".repeat(scorers.len())
+    );
     let mut families: Vec<&str> = all.iter().map(|t| t.family.as_str()).collect();
     families.sort_unstable();
     families.dedup();
     for f in families {
         let ts: Vec<&Trial> = all.iter().copied().filter(|t| t.family == f).collect();
-        let s: Vec<ScorerSummary> = Scorer::ALL
-            .iter()
-            .map(|&sc| summarise(&ts, sc, full))
-            .collect();
+        let s: Vec<ScorerSummary> = scorers.iter().map(|&sc| summarise(&ts, sc, full)).collect();
+        let aucs: Vec<String> = s.iter().map(|x| f3(x.roc_auc)).collect();
         let _ = writeln!(
             md,
-            "| {f} | {} | {:.0} % | {} | {} | {} | {} | {} |",
+            "| {f} | {} | {:.0} % | {} | {} | {} |",
             ts.len(),
             100.0 * ts.iter().filter(|t| t.holds()).count() as f64 / ts.len().max(1) as f64,
-            f3(s[0].roc_auc),
-            f3(s[1].roc_auc),
-            f3(s[2].roc_auc),
-            f3(s[2].top1),
-            f3(s[1].top1)
+            aucs.join(" | "),
+            f3(s.last().and_then(|x| x.top1)),
+            f3(s.get(1).and_then(|x| x.top1))
         );
     }
     if !outcome.empty_scenes.is_empty() {

@@ -541,11 +541,15 @@ pub struct SceneArgs {
 #[derive(Debug, Args)]
 pub struct GeneralisationArgs {
     /// The database (it must not hold the test objects: checked by file digest).
-    #[arg(long)]
-    pub db: PathBuf,
+    #[arg(long, required_unless_present = "from_json")]
+    pub db: Option<PathBuf>,
     /// Test meshes (files or folders): objects the database was not built from.
-    #[arg(long, required = true, num_args = 1..)]
+    #[arg(long, required_unless_present = "from_json", num_args = 1..)]
     pub objects: Vec<PathBuf>,
+    /// Write the report and plots again from a generalisation.json of an earlier run,
+    /// running nothing.
+    #[arg(long, value_name = "JSON", conflicts_with_all = ["db", "objects"])]
+    pub from_json: Option<PathBuf>,
     /// Sub-database sizes, in objects (the whole database is always scored too).
     #[arg(long, value_delimiter = ',', default_values_t = vec![10usize, 100, 1000])]
     pub object_counts: Vec<usize>,

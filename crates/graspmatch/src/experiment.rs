@@ -149,7 +149,19 @@ pub fn benchmark_scenes(
 
 /// `experiment generalisation`: the new-object benchmark.
 pub fn generalisation(a: &crate::cli::GeneralisationArgs) -> anyhow::Result<()> {
-    let db = Database::open(&a.db)?;
+    if let Some(json) = &a.from_json {
+        let bytes = std::fs::read(json).with_context(|| json.display().to_string())?;
+        let outcome: graspmatch_eval::generalisation::Outcome = serde_json::from_slice(&bytes)
+            .map_err(|e| anyhow::anyhow!("{}: not a generalisation report: {e}", json.display()))?;
+        let md = graspmatch_eval::generalisation::write_report(&a.out_dir, &outcome)?;
+        print!("{md}");
+        println!("wrote {}", a.out_dir.join("generalisation.md").display());
+        return Ok(());
+    }
+    let Some(db_path) = &a.db else {
+        bail!("--db is needed (or --from-json)");
+    };
+    let db = Database::open(db_path)?;
     let calibration = crate::params::calibration_for_db(&db)?;
     let outcome = benchmark_scenes(
         &db,
