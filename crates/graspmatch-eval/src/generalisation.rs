@@ -289,10 +289,13 @@ fn unit_vector(rng: &mut ChaCha8Rng) -> Vec3 {
 }
 
 /// Runs the benchmark: every test object of `objects`, `params.views` scenes each, scored
-/// against `db` (which must not hold them; the caller checks) with `config`, truth by the
-/// physics trial with `physics`. `progress` is called once per scene done.
+/// against `db`'s label set `labels` (the database must not hold them; the caller checks)
+/// with `config`, truth by the physics trial with `physics`. `progress` is called once per
+/// scene done.
+#[allow(clippy::too_many_arguments)]
 pub fn generalisation(
     db: &Database,
+    labels: graspmatch_db::LabelSet,
     config: &MatchConfig,
     objects: &[TestObject],
     physics: &PhysicsParams,
@@ -300,7 +303,7 @@ pub fn generalisation(
     calibration: Option<&graspmatch_core::Calibration>,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Outcome, ExperimentError> {
-    let view = db.view()?;
+    let view = db.view_for(labels)?;
     let spec = view.spec().clone();
     let gripper: Gripper = db.metadata().gripper.clone();
     let ranges = object_ranges(db)?;

@@ -136,6 +136,7 @@ pub fn benchmark_scenes(
     let bar = crate::progress::bar((objects.len() * a.views.max(1)) as u64, "scenes");
     let outcome = graspmatch_eval::generalisation::generalisation(
         db,
+        a.match_labels.set(),
         matcher.config(),
         &objects,
         &physics,
