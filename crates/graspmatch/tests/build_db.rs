@@ -839,3 +839,67 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("graspmatch db default"));
 }
+
+#[test]
+fn the_benchmark_matches_with_the_labels_asked_for() {
+    let objects = objects("labels-bench");
+    let db = dir("labels-bench").join("both.gmdb");
+    let o = build(&objects, &db, &["--labels", "both", "--trials", "1"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let test = dir("labels-bench-test");
+    let o = graspmatch(&[
+        "objects",
+        "generate",
+        "--count",
+        "1",
+        "--first",
+        "13",
+        "--seed",
+        "5",
+        "--out",
+        s(&test),
+    ]);
+    assert!(o.status.success());
+    let matching = |labels: &str| -> Vec<f64> {
+        let out = dir(&format!("labels-bench-{labels}"));
+        let o = graspmatch(&[
+            "experiment",
+            "generalisation",
+            "--db",
+            s(&db),
+            "--objects",
+            s(&test),
+            "--planner",
+            "12",
+            "--perturbed",
+            "4",
+            "--random",
+            "0",
+            "--object-counts",
+            "0",
+            "--trials",
+            "1",
+            "--preset",
+            "relaxed",
+            "--match-labels",
+            labels,
+            "--out-dir",
+            s(&out),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(out.join("generalisation.json")).expect("report"),
+        )
+        .expect("json");
+        v["trials"]
+            .as_array()
+            .expect("trials")
+            .iter()
+            .map(|t| t["scores"][0]["matching"].as_f64().expect("score"))
+            .collect()
+    };
+    let (metric, physics) = (matching("metric"), matching("physics"));
+    assert_eq!(metric.len(), physics.len());
+    assert!(!metric.is_empty());
+    assert_ne!(metric, physics, "the physics labels changed no score");
+}
