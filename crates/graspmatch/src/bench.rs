@@ -229,14 +229,19 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
     if args.json {
         println!("{}", serde_json::to_string(&figures)?);
     } else {
-        print_table(&figures, good);
+        let setting = match (&args.source.params, &args.source.preset) {
+            (Some(p), _) => p.display().to_string(),
+            (None, Some(name)) => format!("preset {name}"),
+            (None, None) => "the paper's schedule".into(),
+        };
+        print_table(&figures, good, &setting);
     }
     Ok(())
 }
 
-fn print_table(f: &MatchFigures, good: usize) {
+fn print_table(f: &MatchFigures, good: usize, setting: &str) {
     let gb = |x: f64| x / 1e9;
-    println!("graspmatch bench match — {}, paper's schedule", f.source);
+    println!("graspmatch bench match — {}, {setting}", f.source);
     println!(
         "  database             {} grids ({} good), {:.0} bytes/entry",
         f.db_grids, good, f.bytes_per_entry
