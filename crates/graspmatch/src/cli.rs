@@ -567,9 +567,15 @@ pub struct DefaultDbArgs {
     /// Gripper preset (pr2, franka, robotiq-2f85).
     #[arg(long, default_value = "pr2")]
     pub gripper: String,
-    /// Generated objects it is built from (1000 take about 25 minutes on 2 cores).
-    #[arg(long, default_value_t = 300)]
+    /// Generated objects it is built from (100 with physics labels take about 25 minutes on
+    /// 2 cores; with metric labels, 1,000 take about an hour).
+    #[arg(long, default_value_t = 100)]
     pub objects: u64,
+    /// The labels it matches with: the share of physics trials that held (the default: on
+    /// new objects 90 objects so labelled beat 1,005 labelled by the metric, README) or the
+    /// quality metric's (about 6 times faster to build).
+    #[arg(long, value_enum, default_value = "physics")]
+    pub labels: LabelsArg,
     /// The cache folder (default: $GRASPMATCH_CACHE, else $XDG_CACHE_HOME/graspmatch, else
     /// ~/.cache/graspmatch).
     #[arg(long)]

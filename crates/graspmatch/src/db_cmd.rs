@@ -187,26 +187,24 @@ pub fn resolve_db(given: Option<&std::path::Path>) -> anyhow::Result<std::path::
         return Ok(p.to_path_buf());
     }
     let dir = cache_dir(None)?;
-    let prefix = "default-pr2-";
+    // Physics-labelled before metric-labelled (they measure better), then the largest.
     let best = std::fs::read_dir(&dir)
         .into_iter()
         .flatten()
         .flatten()
         .filter_map(|e| {
             let name = e.file_name().to_string_lossy().into_owned();
-            let n: u64 = name
-                .strip_prefix(prefix)?
-                .strip_suffix(".gmdb")?
-                .parse()
-                .ok()?;
-            Some((n, e.path()))
+            let rest = name.strip_prefix("default-pr2-")?.strip_suffix(".gmdb")?;
+            let (labels, n) = rest.rsplit_once('-')?;
+            let n: u64 = n.parse().ok()?;
+            Some(((labels == "physics", n), e.path()))
         })
         .max();
     match best {
         Some((_, p)) => Ok(p),
         None => bail!(
             "no --db given and no default database in {}: build one with `graspmatch db default` \
-             (about 10 minutes on 2 cores), or pass --db",
+             (about 25 minutes on 2 cores), or pass --db",
             dir.display()
         ),
     }
@@ -223,7 +221,11 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
     }
     crate::gripper_arg::load(&a.gripper)?;
     let dir = cache_dir(a.cache.as_deref())?;
-    let path = dir.join(default_name(&a.gripper, a.objects));
+    let labels = match a.labels {
+        LabelsArg::Metric => "metric",
+        _ => "physics",
+    };
+    let path = dir.join(default_name(&format!("{}-{labels}", a.gripper), a.objects));
     if path.exists() && !a.rebuild {
         let db = Database::open(&path)?;
         println!("{} ({} grids; cached)", path.display(), db.len());
@@ -264,7 +266,11 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
         max_candidates: None,
         refine_steps: None,
         dataset: None,
-        labels: LabelsArg::Metric,
+        labels: match a.labels {
+            LabelsArg::Metric => LabelsArg::Metric,
+            // Stored first, so that matching uses them.
+            _ => LabelsArg::Physics,
+        },
         physics: PhysicsArgs {
             file: None,
             trials: None,

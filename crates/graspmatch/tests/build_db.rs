@@ -762,10 +762,22 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
 #[test]
 fn the_default_database_is_built_once_calibrated_and_used_without_db() {
     let cache = dir("default-cache");
-    let run_default = || graspmatch(&["db", "default", "--objects", "13", "--cache", s(&cache)]);
+    // Metric labels keep the test short; the default is physics labels.
+    let run_default = || {
+        graspmatch(&[
+            "db",
+            "default",
+            "--objects",
+            "13",
+            "--labels",
+            "metric",
+            "--cache",
+            s(&cache),
+        ])
+    };
     let o = run_default();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let path = cache.join("default-pr2-13.gmdb");
+    let path = cache.join("default-pr2-metric-13.gmdb");
     assert!(path.exists());
     // The second time it is found, not built.
     let o = run_default();
