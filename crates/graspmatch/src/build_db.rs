@@ -94,7 +94,7 @@ enum Outcome {
 
 /// Runs `build-db`.
 pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
-    if args.score == crate::cli::ScoreArg::Probability {
+    if args.score == Some(crate::cli::ScoreArg::Probability) {
         bail!(
             "--score probability: a calibration is fitted after the build (graspmatch db calibrate)"
         );
@@ -259,8 +259,8 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
         "scale": args.scale,
         "dataset": params,
         "matching": config,
-        "score": match args.score {
-            crate::cli::ScoreArg::Matching => "matching",
+        "score": match (args.score, args.labels) {
+            (Some(crate::cli::ScoreArg::Matching), _) | (None, LabelsArg::Physics) => "matching",
             _ => "hybrid",
         },
         "settings_version": crate::params::SETTINGS_VERSION,

@@ -134,8 +134,10 @@ pub struct BuildDbArgs {
     #[command(flatten)]
     pub physics: PhysicsArgs,
     /// The score the database recommends to `evaluate` and `plan` (recorded in it).
-    #[arg(long, value_enum, default_value = "hybrid")]
-    pub score: ScoreArg,
+    /// Default: `matching` when it matches with physics labels, else `hybrid` (the better of
+    /// the two on the new-object benchmark in each case).
+    #[arg(long, value_enum)]
+    pub score: Option<ScoreArg>,
     /// Grid spec (and matching parameters recorded with it).
     #[command(flatten)]
     pub source: ParamsSource,

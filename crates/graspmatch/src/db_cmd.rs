@@ -212,7 +212,7 @@ pub fn resolve_db(given: Option<&std::path::Path>) -> anyhow::Result<std::path::
 
 /// `db default`: builds (or finds) the cached general-purpose database of a gripper.
 pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
-    use crate::cli::{BuildDbArgs, CalibrateArgs, LabelsArg, ParamsSource, PhysicsArgs, ScoreArg};
+    use crate::cli::{BuildDbArgs, CalibrateArgs, LabelsArg, ParamsSource, PhysicsArgs};
     if a.objects < 13 || a.objects > 100_000 {
         bail!(
             "--objects must be 13 to 100000 (one of each family at least), got {}",
@@ -275,7 +275,7 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
             file: None,
             trials: None,
         },
-        score: ScoreArg::Hybrid,
+        score: None,
         source: source.clone(),
     })?;
     // Calibrate on two objects of each family that the database holds (the builder skips

@@ -652,7 +652,7 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
             file: None,
             trials: None,
         },
-        score: crate::cli::ScoreArg::Hybrid,
+        score: None,
         source: crate::cli::ParamsSource {
             preset: None,
             params: None,
