@@ -115,6 +115,7 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
         bail!("--scale must be a positive number, got {}", args.scale);
     }
     let files = collect_meshes(&args.objects)?;
+    refuse_overwriting_input(&args.out, &files)?;
     let interrupted = interrupt_flag();
     let started = Instant::now();
 

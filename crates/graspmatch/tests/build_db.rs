@@ -915,3 +915,21 @@ fn the_benchmark_matches_with_the_labels_asked_for() {
     assert!(!metric.is_empty());
     assert_ne!(metric, physics, "the physics labels changed no score");
 }
+
+#[test]
+fn out_never_replaces_an_input() {
+    let objects = objects("out-is-input");
+    let mesh = objects.join("box.stl");
+    let before = std::fs::read(&mesh).expect("mesh");
+    let o = graspmatch(&["build-db", "--objects", s(&objects), "--out", s(&mesh)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--out is an input"));
+    assert_eq!(std::fs::read(&mesh).expect("mesh"), before);
+    let db = dir("out-is-input").join("a.gmdb");
+    let o = build(&objects, &db, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = graspmatch(&["db", "merge", s(&db), "--out", s(&db)]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = graspmatch(&["db", "verify", s(&db)]);
+    assert!(o.status.success());
+}
