@@ -54,4 +54,7 @@ for labels in metric physics; do
   $BIN experiment generalisation --db "$W/phys.gmdb" --objects "${TEST[@]}" --object-counts 0 \
     --match-labels "$labels" --out-dir "$OUT/phys-$labels"
 done
+$BIN db calibrate --db "$W/phys.gmdb" --match-labels physics --objects "$W/calib" --out "$W/phys-cal.gmdb"
+$BIN experiment generalisation --db "$W/phys-cal.gmdb" --match-labels physics --objects "${TEST[@]}" \
+  --object-counts 0 --out-dir "$OUT/phys-calibrated"
 find "$OUT" \( -name 'generalisation.json' -o -name '*.svg' \) -delete
