@@ -2,7 +2,6 @@
 //! intrinsics and poses. Every reader checks its input and names the file in its errors;
 //! third-party parsers are additionally guarded so that no input can panic the caller.
 
-use std::io::Write;
 use std::path::Path;
 
 use glam::{Quat, Vec3};
@@ -371,20 +370,8 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), Sen
     write_atomic(path, &bytes)
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename
+/// ([`graspmatch_geometry::atomic::write_atomic`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SensorError> {
-    let name = path
-        .file_name()
-        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    let r = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if r.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    r.map_err(io_err(path))
+    graspmatch_geometry::atomic::write_atomic(path, bytes).map_err(io_err(path))
 }
