@@ -27,7 +27,7 @@ use graspmatch_geometry::{Mesh, Pose};
 use graspmatch_physics::{PhysicsObject, PhysicsParams, label_grasp, perturb};
 use graspmatch_plan::{PlanParams, candidates};
 use graspmatch_sensor::simulate::{NoiseModel, SimScene};
-use graspmatch_sensor::{Intrinsics, Observations, View, look_at};
+use graspmatch_sensor::{Intrinsics, Observations, View};
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -374,11 +374,7 @@ pub fn generalisation(
         for v in 0..params.views.max(1) {
             let scene_seed = params.seed ^ ((o as u64) << 24) ^ ((v as u64) << 8);
             let mut rng = ChaCha8Rng::seed_from_u64(scene_seed);
-            let az = rng.random::<f32>() * std::f32::consts::TAU;
-            let el = (30.0 + 30.0 * rng.random::<f32>()).to_radians();
-            let dist = 0.55 + 0.25 * rng.random::<f32>();
-            let eye = target + dist * Vec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
-            let camera = look_at(eye, target);
+            let camera = crate::planning::random_camera(target, &mut rng);
             let image = sim.render(&Intrinsics::vga(), &camera, &params.noise, rng.random());
             let obs = Observations::new(vec![View::Depth {
                 image,

@@ -9,5 +9,6 @@ pub mod experiments;
 pub mod generalisation;
 pub mod labels;
 pub mod metrics;
+pub mod planning;
 pub mod plots;
 pub mod report;

@@ -63,6 +63,29 @@ pub fn gripper_pose(centre: Vec3, x: Vec3, y: Vec3) -> Pose {
     )
 }
 
+/// The deepest shift along approach `x` (closing axis `y`) from `centre` at which every
+/// corner of the gripper's fingers and palm stays above height `floor_z`, metres; infinite
+/// for an approach that does not go down.
+pub fn deepest_depth_above(centre: Vec3, x: Vec3, y: Vec3, gripper: &Gripper, floor_z: f32) -> f32 {
+    if x.z >= -1e-6 {
+        return f32::INFINITY;
+    }
+    let z = x.cross(y);
+    let b = gripper.boxes();
+    let mut lowest = f32::INFINITY;
+    for bx in [b.fingers[0], b.fingers[1], b.palm] {
+        for i in 0..8 {
+            let c = Vec3::new(
+                if i & 1 == 0 { bx.min[0] } else { bx.max[0] },
+                if i & 2 == 0 { bx.min[1] } else { bx.max[1] },
+                if i & 4 == 0 { bx.min[2] } else { bx.max[2] },
+            );
+            lowest = lowest.min((x * c.x + y * c.y + z * c.z).z);
+        }
+    }
+    (centre.z + lowest - floor_z) / -x.z
+}
+
 /// A unit vector within `angle` of unit `axis`, uniform over the cap.
 fn in_cone(axis: Vec3, angle: f32, rng: &mut impl Rng) -> Vec3 {
     let cos_max = angle.cos();
@@ -104,7 +127,16 @@ pub fn antipodal(
         if scene.plane_z().is_some() && x.z > params.max_upward_approach {
             continue;
         }
-        let depth: f32 = rng.random_range(-params.max_depth_offset_m..=params.max_depth_offset_m);
+        let mut depth: f32 =
+            rng.random_range(-params.max_depth_offset_m..=params.max_depth_offset_m);
+        // Table-aware depth, as the planner's: a grasp that would put a fingertip through
+        // the table stops with its lowest corner just above it (how flat objects are held).
+        if let Some(z) = scene.plane_z() {
+            let deepest = deepest_depth_above(centre, x, y, gripper, z + 0.003);
+            if deepest < depth && deepest >= -params.max_depth_offset_m - 0.02 {
+                depth = deepest;
+            }
+        }
         let pose = gripper_pose(centre + x * depth, x, y);
         if !want_free || !scene.gripper_collides(gripper, &pose) {
             return Some(pose);

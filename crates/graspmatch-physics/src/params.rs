@@ -47,8 +47,17 @@ pub struct TrialParams {
     pub close_speed_m_s: f32,
     /// Most force each finger's motor applies along the closing axis, newtons.
     pub finger_force_n: f32,
-    /// Mass of each finger, kg.
+    /// The squeeze as a multiple of the object's weight, capped at `finger_force_n` and
+    /// at least [`MIN_FINGER_FORCE_N`] (0: always `finger_force_n`). A force-controlled
+    /// gripper is set for the object, and rapier's contact springs scale with the bodies'
+    /// masses: a 40 N squeeze drives the pads straight through a 1.5 cm, 1.4 g cube.
+    pub force_per_weight: f32,
+    /// Mass of each finger, kg: the most, see `finger_mass_per_object`.
     pub finger_mass_kg: f32,
+    /// Each finger's mass as a multiple of the object's, capped at `finger_mass_kg` and at
+    /// least [`MIN_FINGER_MASS_KG`] (0: always `finger_mass_kg`): rapier's solver loses
+    /// a gram-light object squeezed between fingers 150 times heavier.
+    pub finger_mass_per_object: f32,
     /// Coulomb friction coefficient of the finger pads.
     pub pad_friction: f32,
     /// Time after the fingers stop moving before the lift starts, seconds.
@@ -86,7 +95,9 @@ impl Default for TrialParams {
             contact_frequency_hz: 500.0,
             close_speed_m_s: 0.15,
             finger_force_n: 40.0,
+            force_per_weight: 50.0,
             finger_mass_kg: 0.2,
+            finger_mass_per_object: 10.0,
             pad_friction: 0.8,
             squeeze_s: 0.1,
             lift_m: 0.15,
@@ -100,6 +111,36 @@ impl Default for TrialParams {
             trials: 3,
             perturb_position_m: 0.003,
             perturb_rotation_deg: 3.0,
+        }
+    }
+}
+
+/// The least finger mass [`TrialParams::finger_mass_per_object`] scales to, kg.
+pub const MIN_FINGER_MASS_KG: f32 = 0.02;
+
+/// The least squeeze [`TrialParams::force_per_weight`] scales to, newtons.
+pub const MIN_FINGER_FORCE_N: f32 = 2.0;
+
+impl TrialParams {
+    /// Each finger's mass for an object of `mass_kg`, kg.
+    pub fn finger_mass_for(&self, mass_kg: f32) -> f32 {
+        if self.finger_mass_per_object > 0.0 {
+            (self.finger_mass_per_object * mass_kg)
+                .max(MIN_FINGER_MASS_KG)
+                .min(self.finger_mass_kg)
+        } else {
+            self.finger_mass_kg
+        }
+    }
+
+    /// The squeeze of each finger on an object of `mass_kg`, newtons.
+    pub fn grip_force_n(&self, mass_kg: f32) -> f32 {
+        if self.force_per_weight > 0.0 {
+            (self.force_per_weight * mass_kg * 9.81)
+                .max(MIN_FINGER_FORCE_N)
+                .min(self.finger_force_n)
+        } else {
+            self.finger_force_n
         }
     }
 }
@@ -141,6 +182,8 @@ impl PhysicsParams {
             ("object.friction", o.friction),
             ("object.vhacd_concavity", o.vhacd_concavity),
             ("trial.pad_friction", t.pad_friction),
+            ("trial.force_per_weight", t.force_per_weight),
+            ("trial.finger_mass_per_object", t.finger_mass_per_object),
             ("trial.squeeze_s", t.squeeze_s),
             ("trial.shake_amplitude_m", t.shake_amplitude_m),
             ("trial.shake_twist_deg", t.shake_twist_deg),

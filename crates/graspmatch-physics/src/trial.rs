@@ -214,7 +214,7 @@ impl Rig {
                     .can_sleep(false),
                 ColliderBuilder::cuboid(fh.x, fh.y, fh.z)
                     .translation(fc)
-                    .mass(p.finger_mass_kg)
+                    .mass(p.finger_mass_for(placed.mass_kg()))
                     .friction(p.pad_friction)
                     .collision_groups(groups(GRIPPER, OBJECT | FINGERS_ONLY | PLANE)),
             );
@@ -225,14 +225,15 @@ impl Rig {
             };
             // A velocity motor whose force saturates at the limit: the finger closes at
             // `close_speed` until the object pushes back with `finger_force`.
-            let damping = p.finger_force_n / (0.1 * p.close_speed_m_s);
+            let force = p.grip_force_n(placed.mass_kg());
+            let damping = force / (0.1 * p.close_speed_m_s);
             let joint = PrismaticJointBuilder::new(Vec3::Y)
                 .local_anchor1(Vec3::ZERO)
                 .local_anchor2(Vec3::ZERO)
                 .limits(limits)
                 .motor_model(MotorModel::ForceBased)
                 .motor_velocity(dir * p.close_speed_m_s, damping)
-                .motor_max_force(p.finger_force_n)
+                .motor_max_force(force)
                 .contacts_enabled(false);
             world.insert_impulse_joint(palm, body, joint);
             fingers[side] = body;

@@ -231,3 +231,46 @@ fn a_finger_in_a_slot_the_convex_parts_fill_meets_the_mesh_between_the_pads() {
     let r = run_trial(&placed, &Gripper::pr2(), &top, &TrialParams::default());
     assert!(!r.between_pads, "{r:?}");
 }
+
+#[test]
+fn a_light_small_cube_is_held_with_the_pads_at_its_faces() {
+    // 1.5 cm, 1.35 g: a 40 N squeeze would sink rapier's mass-scaled contact springs
+    // through it; the squeeze scaled to its weight stops at its faces.
+    let object = PhysicsObject::new(&Mesh::cuboid(Vec3::splat(0.0075)), &ObjectParams::default())
+        .expect("cube");
+    let placed = object
+        .place(Pose::from_translation(Vec3::new(0.0, 0.0, 0.0075)))
+        .expect("placed");
+    let p = TrialParams::default();
+    assert!(p.grip_force_n(placed.mass_kg()) < p.finger_force_n);
+    assert!(p.finger_mass_for(placed.mass_kg()) < p.finger_mass_kg);
+    // Closing across either pair of faces, and across the diagonal.
+    for (z, yaw) in [
+        (0.024f32, 0.0f32),
+        (0.03, 0.0),
+        (0.024, 90.0),
+        (0.024, 45.0),
+    ] {
+        let pose = Pose::from_parts(
+            Vec3::new(0.0, 0.0, z),
+            Quat::from_rotation_z(yaw.to_radians()) * Quat::from_rotation_arc(Vec3::X, -Vec3::Z),
+        );
+        let r = run_trial(&placed, &Gripper::pr2(), &pose, &p);
+        assert_eq!(r.outcome, Outcome::Held, "z {z}, yaw {yaw}: {r:?}");
+        let width = if yaw == 45.0 { 0.0212 } else { 0.015 };
+        assert!((r.closed_width_m - width).abs() < 0.0015, "{r:?}");
+    }
+    // The full force, as before the scaling, goes through it.
+    let full = TrialParams {
+        force_per_weight: 0.0,
+        finger_mass_per_object: 0.0,
+        ..TrialParams::default()
+    };
+    let r = run_trial(
+        &placed,
+        &Gripper::pr2(),
+        &top_grasp(Vec3::new(0.0, 0.0, 0.024)),
+        &full,
+    );
+    assert!(r.closed_width_m < 0.01, "{r:?}");
+}

@@ -7,10 +7,15 @@
 //! what was seen or the table, score the rest by graspable feature matching, and keep the
 //! best, without near-duplicates.
 
+pub mod approach;
 pub mod index;
 pub mod planner;
+pub mod refusal;
 pub mod scene;
 
+pub use approach::SearchParams;
 pub use planner::{
-    Candidates, Plan, PlanError, PlanParams, PlanScore, PlannedGrasp, candidates, plan,
+    Candidates, DEFAULT_MIN_PROBABILITY, Plan, PlanError, PlanParams, PlanScore, PlannedGrasp,
+    PointTest, candidates, plan,
 };
+pub use refusal::{ObjectShape, Reason, Refusal, Tally};

@@ -4,10 +4,9 @@
 
 use std::time::{Duration, Instant};
 
-use glam::{Quat, Vec3};
+use glam::Vec3;
 use graspmatch_core::{Evaluation, Gripper, MatchMode, Matcher, Pyramid};
 use graspmatch_geometry::Pose;
-use graspmatch_geometry::sampling::gripper_pose;
 use graspmatch_sensor::Observations;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -15,7 +14,9 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::approach::{Context, SearchParams, poses_at};
 use crate::index::PointIndex;
+use crate::refusal::{ObjectShape, Refusal, Tally, refuse};
 use crate::scene::{Plane, clusters, fit_plane, normals};
 
 /// Parameters of planning.
@@ -42,12 +43,18 @@ pub struct PlanParams {
     pub min_cluster_points: usize,
     /// Neighbourhood of a normal estimate, metres.
     pub normal_radius_m: f32,
-    /// Depths of the closing region's centre past the sampled surface point, metres.
-    pub depths_m: Vec<f32>,
-    /// Closing-axis rotations tried about each approach (evenly over 180°).
-    pub rotations: usize,
+    /// The poses tried around each sampled surface point.
+    pub search: SearchParams,
+    /// Search again, more finely, on objects the first search found no candidate on.
+    pub finer_search: bool,
     /// Points the closing region must hold (no grasping of air).
     pub min_closing_points: usize,
+    /// An object wider (across the table) and taller than the gripper's opening by more
+    /// than this is refused without a search, metres (a large value turns the test off).
+    pub too_wide_margin_m: f32,
+    /// No observed point may lie this close to a pad's inner face in the closing region,
+    /// metres: the surface would most likely go on through the finger.
+    pub pad_margin_m: f32,
     /// Two returned grasps are duplicates when their centres are closer than this...
     pub nms_distance_m: f32,
     /// ...and their orientations differ by less than this, radians.
@@ -60,7 +67,16 @@ pub struct PlanParams {
     pub clearance_m: f32,
     /// The calibration [`PlanScore::Probability`] ranks by.
     pub calibration: Option<graspmatch_core::Calibration>,
+    /// The least score a returned grasp must have (the ranking score, in [0, 1]); an
+    /// object whose every candidate scores below it is refused. 0 by default: only a
+    /// calibrated probability ([`DEFAULT_MIN_PROBABILITY`]) means the same on every
+    /// database.
+    pub min_score: f64,
 }
+
+/// The least calibrated probability of holding `graspmatch plan` returns a grasp with by
+/// default, when it ranks by [`PlanScore::Probability`].
+pub const DEFAULT_MIN_PROBABILITY: f64 = 0.2;
 
 /// The score [`plan`] ranks candidates by.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -90,14 +106,17 @@ impl Default for PlanParams {
             cluster_radius_m: 0.01,
             min_cluster_points: 80,
             normal_radius_m: 0.012,
-            depths_m: vec![-0.005, 0.005, 0.015],
-            rotations: 2,
+            search: SearchParams::default(),
+            finer_search: true,
             min_closing_points: 15,
+            pad_margin_m: 0.004,
+            too_wide_margin_m: 0.0,
             nms_distance_m: 0.01,
             nms_angle_rad: 0.35,
             score: PlanScore::Hybrid,
             clearance_m: 0.001,
             calibration: None,
+            min_score: 0.0,
         }
     }
 }
@@ -141,6 +160,8 @@ pub struct Plan {
     pub clusters: Vec<usize>,
     /// Candidates scored.
     pub scored: usize,
+    /// The objects no candidate was found on, and why.
+    pub refusals: Vec<Refusal>,
     /// Where the time went.
     pub timings: PlanTimings,
 }
@@ -151,34 +172,75 @@ pub enum PlanError {
     /// Nothing to grasp.
     #[error("{0}")]
     Nothing(String),
+    /// Objects were found, but no candidate grasp on any of them.
+    #[error("no grasp found: {}", refusals_text(.0))]
+    NoGrasp(Vec<Refusal>),
     /// Matching failed.
     #[error(transparent)]
     Core(#[from] graspmatch_core::CoreError),
 }
 
-/// Whether the open gripper at `pose` touches an observed point (fingers, palm), goes below
-/// the plane, or holds fewer than `min_closing` points in its closing region.
-pub fn rejected(
-    points: &[Vec3],
-    index: &PointIndex,
-    plane: Option<&Plane>,
-    gripper: &Gripper,
-    pose: &Pose,
-    min_closing: usize,
-) -> bool {
+fn refusals_text(r: &[Refusal]) -> String {
+    r.iter()
+        .map(|r| r.to_string())
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// Why a pose was dropped by the point test.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reject {
+    /// A finger or palm corner comes closer to the plane than the clearance.
+    BelowTable,
+    /// A finger or the palm holds an observed point.
+    HitsPoints,
+    /// The closing region holds too few points.
+    Empty,
+    /// A finger lies in unseen space under an observed surface.
+    Hidden,
+}
+
+/// The point test of a pose: the observed points it looks at and its limits.
+#[derive(Debug, Clone, Copy)]
+pub struct PointTest<'a> {
+    /// Observed points standing on the table.
+    pub points: &'a [Vec3],
+    /// Their index.
+    pub index: &'a PointIndex,
+    /// The support plane, if any.
+    pub plane: Option<&'a Plane>,
+    /// The gripper.
+    pub gripper: &'a Gripper,
+    /// Points the closing region must hold.
+    pub min_closing: usize,
+    /// Least height of every gripper corner above the plane, metres.
+    pub clearance_m: f32,
+    /// Least distance of an observed point from a pad's inner face, metres.
+    pub pad_margin_m: f32,
+}
+
+/// Whether the open gripper at `pose` comes closer than `t.clearance_m` to the plane,
+/// holds an observed point in a finger or the palm or within `t.pad_margin_m` of a pad's
+/// inner face, or holds fewer than `t.min_closing` points in its closing region.
+pub fn rejected(t: &PointTest<'_>, pose: &Pose) -> Option<Reject> {
+    let PointTest {
+        points,
+        index,
+        plane,
+        gripper,
+        min_closing,
+        clearance_m,
+        pad_margin_m,
+    } = *t;
     let boxes = gripper.boxes();
     if let Some(pl) = plane {
-        for b in [boxes.fingers[0], boxes.fingers[1], boxes.palm] {
-            for i in 0..8 {
-                let c = Vec3::new(
-                    if i & 1 == 0 { b.min[0] } else { b.max[0] },
-                    if i & 2 == 0 { b.min[1] } else { b.max[1] },
-                    if i & 4 == 0 { b.min[2] } else { b.max[2] },
-                );
-                if pl.distance(pose.transform_point(c)) < -0.004 {
-                    return true;
-                }
-            }
+        // A hair of slack: the table-aware depth puts the lowest corner exactly at the
+        // clearance.
+        let below = crate::approach::body_corners(gripper)
+            .iter()
+            .any(|&c| pl.distance(pose.transform_point(c)) < clearance_m - 1e-4);
+        if below {
+            return Some(Reject::BelowTable);
         }
     }
     let reach = 0.5
@@ -187,6 +249,7 @@ pub fn rejected(
             + gripper.palm_width_m
             + gripper.max_opening_m);
     let (mut hit, mut inside) = (false, 0usize);
+    let half_gap = boxes.closing_region.max[1];
     // Points within 2 mm of a box face are not counted as inside it (noise on a surface the
     // fingers just touch); the grid test after extraction catches hidden surfaces.
     let shrink = 0.002;
@@ -201,10 +264,21 @@ pub fn rejected(
         if within(&boxes.fingers[0], p) || within(&boxes.fingers[1], p) || within(&boxes.palm, p) {
             hit = true;
         } else if boxes.closing_region.contains(p.to_array()) {
+            // A surface at a pad's inner face as it opens fully most likely goes on
+            // through the finger (a ball wider than the opening, seen from one side).
+            if p.y.abs() > half_gap - pad_margin_m {
+                hit = true;
+            }
             inside += 1;
         }
     });
-    hit || inside < min_closing
+    if hit {
+        Some(Reject::HitsPoints)
+    } else if inside < min_closing {
+        Some(Reject::Empty)
+    } else {
+        None
+    }
 }
 
 /// The candidates the planner scores: collision-free grasps on the observed objects,
@@ -219,6 +293,12 @@ pub struct Candidates {
     pub plane: Option<Plane>,
     /// Object clusters found (point counts, largest first).
     pub clusters: Vec<usize>,
+    /// Each cluster's size as observed.
+    pub shapes: Vec<ObjectShape>,
+    /// The objects no candidate was found on, and why.
+    pub refusals: Vec<Refusal>,
+    /// What stopped the poses tried, per cluster.
+    pub tallies: Vec<Tally>,
     /// Segmentation, sampling and extraction times (matching is zero).
     pub timings: PlanTimings,
 }
@@ -237,6 +317,9 @@ pub fn plan(
         pyramids,
         plane,
         clusters: objs,
+        shapes,
+        mut refusals,
+        tallies,
         mut timings,
     } = candidates(obs, &spec, gripper, params)?;
     let t = Instant::now();
@@ -268,9 +351,31 @@ pub fn plan(
             .then(evals[b].neighbours.len().cmp(&evals[a].neighbours.len()))
             .then(a.cmp(&b))
     });
+    // Objects whose every candidate scores below the least score are refused: a grasp the
+    // planner itself expects to fail is no answer.
+    let mut best = vec![f64::NEG_INFINITY; objs.len()];
+    for (&(c, _), &r) in cands.iter().zip(&ranked) {
+        best[c] = best[c].max(r);
+    }
+    for (c, &b) in best.iter().enumerate() {
+        if b.is_finite() && b < params.min_score {
+            refusals.push(refuse(
+                c,
+                &shapes[c],
+                gripper,
+                params.search.table_clearance_m,
+                tallies[c],
+                Some((b, params.min_score)),
+            ));
+        }
+    }
+    refusals.sort_by_key(|r| r.cluster);
     let mut kept: Vec<PlannedGrasp> = Vec::new();
     for i in order {
         if kept.len() >= params.top_k {
+            break;
+        }
+        if ranked[i] < params.min_score {
             break;
         }
         let (c, pose) = cands[i];
@@ -288,19 +393,25 @@ pub fn plan(
             });
         }
     }
+    if kept.is_empty() {
+        return Err(PlanError::NoGrasp(refusals));
+    }
     Ok(Plan {
         grasps: kept,
         plane,
         clusters: objs,
         scored: cands.len(),
+        refusals,
         timings,
     })
 }
 
-/// The planner's candidates on `obs` for grids of `spec`: segment the scene, sample grasps
-/// on the observed surfaces, drop those whose open gripper hits observed points or the
-/// table, comes from below it, or reaches into unseen space next to a surface; stop at
-/// `params.candidates`.
+/// The planner's candidates on `obs` for grids of `spec`: segment the scene, try poses
+/// around sampled surface points ([`crate::approach::poses_at`]), drop those whose open
+/// gripper hits observed points, comes within the clearance of the table or reaches into
+/// unseen space next to a surface; stop at `params.candidates`. Objects the search finds
+/// nothing on are searched again more finely; those still without a candidate are
+/// [`Candidates::refusals`], and when every object is, the error says why for each.
 pub fn candidates(
     obs: &Observations,
     spec: &graspmatch_core::GridSpec,
@@ -312,6 +423,12 @@ pub fn candidates(
     let sensor = obs.origins().next().unwrap_or(Vec3::ZERO);
     let points: Vec<Vec3> = obs.points().collect();
     let plane = fit_plane(&points, sensor, params.plane_threshold_m, 300, params.seed);
+    // Points further from the plane than its noise stand on it: thin objects (cutlery)
+    // are only a few millimetres high.
+    let band = plane.map_or(params.plane_threshold_m, |pl| {
+        (5.0 * plane_noise(&points, &pl, params.plane_threshold_m))
+            .clamp(0.003, params.plane_threshold_m)
+    });
     let in_region = |p: Vec3| {
         params
             .region
@@ -320,7 +437,7 @@ pub fn candidates(
     let above: Vec<u32> = (0..points.len() as u32)
         .filter(|&i| {
             let p = points[i as usize];
-            in_region(p) && plane.is_none_or(|pl| pl.distance(p) > params.plane_threshold_m)
+            in_region(p) && plane.is_none_or(|pl| pl.distance(p) > band)
         })
         .collect();
     let objs = clusters(
@@ -334,17 +451,15 @@ pub fn candidates(
             "no object found on the support plane (or in the region)".into(),
         ));
     }
-    let chosen: Vec<(usize, &Vec<u32>)> = match params.cluster {
-        Some(c) => match objs.get(c) {
-            Some(o) => vec![(c, o)],
-            None => {
-                return Err(PlanError::Nothing(format!(
-                    "no cluster {c}: {} found",
-                    objs.len()
-                )));
-            }
-        },
-        None => objs.iter().enumerate().collect(),
+    let chosen: Vec<usize> = match params.cluster {
+        Some(c) if c < objs.len() => vec![c],
+        Some(c) => {
+            return Err(PlanError::Nothing(format!(
+                "no cluster {c}: {} found",
+                objs.len()
+            )));
+        }
+        None => (0..objs.len()).collect(),
     };
     // Each object's long axis: grasps close across it.
     let axes: Vec<Vec3> = objs
@@ -357,131 +472,396 @@ pub fn candidates(
     timings.segmentation = t.elapsed();
 
     let t = Instant::now();
-    // Collision checks look at what stands on the table: table points are covered by the
-    // plane test, and there are far more of them.
-    // One point per 3 mm voxel is plenty for a collision test at the gripper's scale.
+    // Collision checks look at what stands on the table: the table itself is the plane
+    // test's, and there are far more of its points. One point per 3 mm voxel is plenty at
+    // the gripper's scale.
     let mut seen = std::collections::HashSet::new();
     let standing: Vec<Vec3> = points
         .iter()
         .copied()
-        .filter(|&p| plane.is_none_or(|pl| pl.distance(p) > params.plane_threshold_m))
+        .filter(|&p| plane.is_none_or(|pl| pl.distance(p) > band))
         .filter(|&p| {
             let v = (p / 0.003).floor();
             seen.insert((v.x as i32, v.y as i32, v.z as i32))
         })
         .collect();
-    let standing_index = PointIndex::new(&standing, 0.02);
-    let index = PointIndex::new(&points, 0.02);
+    let world = World {
+        obs,
+        points: &points,
+        index: PointIndex::new(&points, 0.02),
+        standing_index: PointIndex::new(&standing, 0.02),
+        standing: &standing,
+        plane,
+        band,
+        heights: plane.map(|pl| Heights::new(pl, &standing)),
+        sensor,
+        spec,
+        gripper,
+        body: Body::new(spec, gripper, params.clearance_m.max(0.0)),
+        corners: crate::approach::body_corners(gripper),
+        finger_samples: finger_samples(gripper, 0.004),
+        axes: &axes,
+        footprints: objs
+            .iter()
+            .zip(&axes)
+            .map(|(ids, &a)| match plane {
+                Some(pl) => {
+                    let pts: Vec<Vec3> = ids.iter().map(|&i| points[i as usize]).collect();
+                    crate::scene::footprint_axis(&pts, &pl)
+                }
+                None => a,
+            })
+            .collect(),
+        params,
+    };
+    let mut out = Found {
+        tallies: vec![Tally::default(); objs.len()],
+        ..Found::default()
+    };
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
-    let mut pool: Vec<(usize, u32)> = chosen
-        .iter()
-        .flat_map(|(c, ids)| ids.iter().map(move |&i| (*c, i)))
-        .collect();
-    pool.shuffle(&mut rng);
-    let mut cands: Vec<(usize, Pose)> = Vec::new();
-    let per_point = params.depths_m.len() * params.rotations.max(1);
-    let batch = 256;
-    let mut cursor = 0;
-    let body = body_cells(spec, gripper, params.clearance_m.max(0.0));
-    let mut pyramids: Vec<Pyramid> = Vec::new();
-    let mut extraction = Duration::ZERO;
-    while cands.len() < params.candidates && cursor < pool.len() {
-        let slice = &pool[cursor..(cursor + batch).min(pool.len())];
-        cursor += slice.len();
-        let ids: Vec<u32> = slice.iter().map(|x| x.1).collect();
-        let frames = normals(&points, &index, &ids, sensor, params.normal_radius_m);
-        let found: Vec<(usize, Pose)> = slice
-            .par_iter()
-            .zip(&frames)
-            .flat_map_iter(|(&(c, i), f)| {
-                let mut out = Vec::with_capacity(per_point);
-                if let Some((n, _)) = *f {
-                    let x = -n;
-                    if plane.is_none_or(|pl| x.dot(pl.normal) < 0.2) {
-                        let across = x.cross(axes[c]).normalize_or_zero();
-                        if across != Vec3::ZERO {
-                            for r in 0..params.rotations.max(1) {
-                                let a = std::f32::consts::PI * r as f32
-                                    / params.rotations.max(1) as f32;
-                                let y = Quat::from_axis_angle(x, a) * across;
-                                for &d in &params.depths_m {
-                                    let pose = gripper_pose(points[i as usize] + x * d, x, y);
-                                    if !rejected(
-                                        &standing,
-                                        &standing_index,
-                                        plane.as_ref(),
-                                        gripper,
-                                        &pose,
-                                        params.min_closing_points,
-                                    ) {
-                                        out.push((c, pose));
-                                    }
-                                }
-                            }
-                        }
-                    }
-                }
-                out.into_iter()
-            })
+    let pool = |which: &[usize], rng: &mut ChaCha8Rng| {
+        let mut pool: Vec<(usize, u32)> = which
+            .iter()
+            .flat_map(|&c| objs[c].iter().map(move |&i| (c, i)))
             .collect();
-        // Extract each candidate's grid; drop those reaching into unseen space next to a
-        // surface; keep generating until enough are left to score.
-        let te = Instant::now();
-        let grids: Vec<Option<Pyramid>> = found
-            .par_iter()
-            .map(|(_, pose)| {
-                let g = obs.extract(pose, spec);
-                if may_collide(&g, &body) {
-                    return Ok(None);
-                }
-                Pyramid::from_finest(spec, g).map(Some)
-            })
-            .collect::<Result<_, graspmatch_core::CoreError>>()?;
-        extraction += te.elapsed();
-        for (c, g) in found.into_iter().zip(grids) {
-            if let Some(g) = g {
-                cands.push(c);
-                pyramids.push(g);
-            }
-        }
+        pool.shuffle(rng);
+        pool
+    };
+    let shapes: Vec<ObjectShape> = objs
+        .iter()
+        .map(|ids| {
+            let pts: Vec<Vec3> = ids.iter().map(|&i| points[i as usize]).collect();
+            ObjectShape::measure(&pts, plane.as_ref())
+        })
+        .collect();
+    tracing::debug!(?shapes, "object shapes");
+    // Objects wider than the opening across the table and taller than it cannot be
+    // closed on from any side (what one view shows of an object is a lower bound of its
+    // size): refused without a search, whose poses would only reach into their unseen
+    // back. The price: a wide pot is refused though its rim could be pinched.
+    let chosen: Vec<usize> = chosen
+        .into_iter()
+        .filter(|&c| {
+            let margin = gripper.max_opening_m + params.too_wide_margin_m;
+            !matches!(
+                (shapes[c].width_m, shapes[c].height_m),
+                (Some(w), Some(h)) if w > margin && h > margin
+            )
+        })
+        .collect();
+    let first = pool(&chosen, &mut rng);
+    world.search(
+        &first,
+        &params.search,
+        params.candidates,
+        &mut out,
+        &mut rng,
+    )?;
+    // A finer search on the objects the first found nothing on.
+    let missing: Vec<usize> = chosen
+        .iter()
+        .copied()
+        .filter(|&c| out.tallies[c].kept == 0)
+        .collect();
+    if params.finer_search && !missing.is_empty() {
+        let again = pool(&missing, &mut rng);
+        let budget = out.grasps.len() + params.candidates;
+        world.search(&again, &params.search.finer(), budget, &mut out, &mut rng)?;
     }
-    cands.truncate(params.candidates);
-    pyramids.truncate(params.candidates);
-    timings.sampling = t.elapsed() - extraction;
-    timings.extraction = extraction;
-    if cands.is_empty() {
-        return Err(PlanError::Nothing(
-            "no candidate grasp on the observed objects is free of observed points, the table \
-             and surfaces that continue out of sight"
-                .into(),
-        ));
+    timings.sampling = t.elapsed() - out.extraction;
+    timings.extraction = out.extraction;
+    let asked: Vec<usize> = match params.cluster {
+        Some(c) => vec![c],
+        None => (0..objs.len()).collect(),
+    };
+    let refusals: Vec<Refusal> = asked
+        .iter()
+        .copied()
+        .filter(|&c| out.tallies[c].kept == 0)
+        .map(|c| {
+            refuse(
+                c,
+                &shapes[c],
+                gripper,
+                params.search.table_clearance_m,
+                out.tallies[c],
+                None,
+            )
+        })
+        .collect();
+    if out.grasps.is_empty() {
+        return Err(PlanError::NoGrasp(refusals));
     }
     Ok(Candidates {
-        grasps: cands,
-        pyramids,
+        grasps: out.grasps,
+        pyramids: out.pyramids,
         plane,
         clusters: objs.iter().map(Vec::len).collect(),
+        shapes,
+        refusals,
+        tallies: out.tallies,
         timings,
     })
 }
 
-/// The finest cells of the fingers and the palm, each box grown by `clearance_m` on every
-/// side.
-fn body_cells(spec: &graspmatch_core::GridSpec, gripper: &Gripper, clearance_m: f32) -> Vec<usize> {
-    let n = spec.finest();
-    let b = gripper.boxes();
-    let grow = |a: graspmatch_core::gripper::Aabb| graspmatch_core::gripper::Aabb {
-        min: a.min.map(|v| v - clearance_m),
-        max: a.max.map(|v| v + clearance_m),
-    };
-    let (f0, f1, palm) = (grow(b.fingers[0]), grow(b.fingers[1]), grow(b.palm));
+/// The RMS distance from `plane` of the points within `threshold_m` of it (a subsample),
+/// metres: the sensor's noise on the table.
+fn plane_noise(points: &[Vec3], plane: &Plane, threshold_m: f32) -> f32 {
+    let step = (points.len() / 20_000).max(1);
+    let (mut sum, mut n) = (0.0f64, 0usize);
+    for p in points.iter().step_by(step) {
+        let d = plane.distance(*p);
+        if d.abs() < threshold_m {
+            sum += (d * d) as f64;
+            n += 1;
+        }
+    }
+    if n == 0 {
+        return threshold_m;
+    }
+    (sum / n as f64).sqrt() as f32
+}
+
+/// The poses tried at one point: its cluster, each pose with why it was dropped (if it
+/// was), and how many were not tried for the table.
+type Tried = (usize, Vec<(Pose, Option<Reject>)>, usize);
+
+/// What the search has found so far.
+#[derive(Debug, Default)]
+struct Found {
+    grasps: Vec<(usize, Pose)>,
+    pyramids: Vec<Pyramid>,
+    tallies: Vec<Tally>,
+    extraction: Duration,
+}
+
+/// The scene as the search sees it.
+struct World<'a> {
+    obs: &'a Observations,
+    points: &'a [Vec3],
+    index: PointIndex,
+    standing: &'a [Vec3],
+    standing_index: PointIndex,
+    plane: Option<Plane>,
+    band: f32,
+    heights: Option<Heights>,
+    sensor: Vec3,
+    spec: &'a graspmatch_core::GridSpec,
+    gripper: &'a Gripper,
+    body: Body,
+    corners: Vec<Vec3>,
+    /// Points filling the fingers at 4 mm spacing, gripper frame.
+    finger_samples: Vec<Vec3>,
+    axes: &'a [Vec3],
+    footprints: Vec<Vec3>,
+    params: &'a PlanParams,
+}
+
+impl World<'_> {
+    /// Whether a finger of the gripper at `pose` lies under an observed surface (the
+    /// grid test's prior, checked on points before any grid is extracted).
+    fn finger_hidden(&self, pose: &Pose) -> bool {
+        self.heights.as_ref().is_some_and(|h| {
+            self.finger_samples.iter().any(|&q| {
+                let p = pose.transform_point(q);
+                self.plane.is_some_and(|pl| pl.distance(p) >= self.band)
+                    && h.under_surface(p, 0.003)
+            })
+        })
+    }
+
+    /// Tries the poses of `search` around the points of `pool` in batches until `out`
+    /// holds `budget` candidates or the pool is spent.
+    fn search(
+        &self,
+        pool: &[(usize, u32)],
+        search: &SearchParams,
+        budget: usize,
+        out: &mut Found,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<(), PlanError> {
+        let ctx = Context {
+            plane: self.plane.as_ref(),
+            corners: &self.corners,
+            half_length_m: 0.5 * self.gripper.finger_length_m,
+        };
+        let test = PointTest {
+            points: self.standing,
+            index: &self.standing_index,
+            plane: self.plane.as_ref(),
+            gripper: self.gripper,
+            min_closing: self.params.min_closing_points,
+            clearance_m: search.table_clearance_m,
+            pad_margin_m: self.params.pad_margin_m,
+        };
+        let batch = 256;
+        let mut cursor = 0;
+        while out.grasps.len() < budget && cursor < pool.len() {
+            let slice = &pool[cursor..(cursor + batch).min(pool.len())];
+            cursor += slice.len();
+            let ids: Vec<u32> = slice.iter().map(|x| x.1).collect();
+            let frames = normals(
+                self.points,
+                &self.index,
+                &ids,
+                self.sensor,
+                self.params.normal_radius_m,
+            );
+            // Every pose at every point, each with why it was dropped (if it was).
+            let tried: Vec<Tried> = slice
+                .par_iter()
+                .zip(&frames)
+                .map(|(&(c, i), f)| {
+                    let mut poses = Vec::new();
+                    let mut clipped = 0;
+                    if let Some((n, _)) = *f {
+                        clipped = poses_at(
+                            self.points[i as usize],
+                            n,
+                            self.axes[c],
+                            self.footprints[c],
+                            &ctx,
+                            search,
+                            &mut poses,
+                        );
+                    }
+                    let checked = poses
+                        .into_iter()
+                        .map(|pose| {
+                            let why = rejected(&test, &pose).map(Some).unwrap_or_else(|| {
+                                self.finger_hidden(&pose).then_some(Reject::Hidden)
+                            });
+                            (pose, why)
+                        })
+                        .collect();
+                    (c, checked, clipped)
+                })
+                .collect();
+            let mut passed: Vec<(usize, Pose)> = Vec::new();
+            for (c, checked, clipped) in tried {
+                let t = &mut out.tallies[c];
+                t.tried += checked.len() + clipped;
+                t.below_table += clipped;
+                for (pose, why) in checked {
+                    match why {
+                        None => passed.push((c, pose)),
+                        Some(Reject::BelowTable) => t.below_table += 1,
+                        Some(Reject::HitsPoints) => t.hits_points += 1,
+                        Some(Reject::Empty) => t.empty += 1,
+                        Some(Reject::Hidden) => t.unseen += 1,
+                    }
+                }
+            }
+            // Grids are the costly part: extract only as many as are still wanted, in a
+            // random order, until enough pass the grid test.
+            passed.shuffle(rng);
+            let mut at = 0;
+            while out.grasps.len() < budget && at < passed.len() {
+                let want = (budget - out.grasps.len()).max(32);
+                let chunk = &passed[at..(at + want).min(passed.len())];
+                at += chunk.len();
+                let te = Instant::now();
+                let grids: Vec<Option<Pyramid>> = chunk
+                    .par_iter()
+                    .map(|(_, pose)| {
+                        let g = self.obs.extract(pose, self.spec);
+                        if self.body.may_collide(
+                            &g,
+                            pose,
+                            self.plane.as_ref(),
+                            self.band,
+                            self.heights.as_ref(),
+                        ) {
+                            return Ok(None);
+                        }
+                        Pyramid::from_finest(self.spec, g).map(Some)
+                    })
+                    .collect::<Result<_, graspmatch_core::CoreError>>()?;
+                out.extraction += te.elapsed();
+                for (&(c, pose), g) in chunk.iter().zip(grids) {
+                    match g {
+                        Some(g) if out.grasps.len() < budget => {
+                            out.tallies[c].kept += 1;
+                            out.grasps.push((c, pose));
+                            out.pyramids.push(g);
+                        }
+                        Some(_) => {}
+                        None => out.tallies[c].unseen += 1,
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The highest observed point above each 3 mm square of the support plane: objects rest
+/// on the table, so unseen space under an observed surface is taken to be solid (a finger
+/// placed there would be inside the object's hidden part, as inside a ball seen from
+/// above).
+struct Heights {
+    plane: Plane,
+    u: Vec3,
+    v: Vec3,
+    top: std::collections::HashMap<
+        (i32, i32),
+        f32,
+        std::hash::BuildHasherDefault<crate::index::KeyHasher>,
+    >,
+}
+
+impl Heights {
+    const CELL_M: f32 = 0.003;
+
+    fn new(plane: Plane, points: &[Vec3]) -> Self {
+        let (u, v) = plane.normal.any_orthonormal_pair();
+        let mut top: std::collections::HashMap<_, f32, _> = Default::default();
+        let mut h = Self {
+            plane,
+            u,
+            v,
+            top: Default::default(),
+        };
+        for &p in points {
+            let e = top.entry(h.key(p)).or_insert(f32::NEG_INFINITY);
+            *e = e.max(plane.distance(p));
+        }
+        h.top = top;
+        h
+    }
+
+    fn key(&self, p: Vec3) -> (i32, i32) {
+        (
+            (p.dot(self.u) / Self::CELL_M).floor() as i32,
+            (p.dot(self.v) / Self::CELL_M).floor() as i32,
+        )
+    }
+
+    /// Whether world point `p` lies under an observed surface (by more than `margin_m`).
+    fn under_surface(&self, p: Vec3, margin_m: f32) -> bool {
+        self.top
+            .get(&self.key(p))
+            .is_some_and(|&t| t > self.plane.distance(p) + margin_m)
+    }
+}
+
+/// Points filling both fingers at about `spacing_m`, gripper frame.
+fn finger_samples(gripper: &Gripper, spacing_m: f32) -> Vec<Vec3> {
     let mut out = Vec::new();
-    for k in 0..n {
-        for j in 0..n {
-            for i in 0..n {
-                let c = spec.cell_centre(0, [i, j, k]);
-                if f0.contains(c) || f1.contains(c) || palm.contains(c) {
-                    out.push(i + n * (j + n * k));
+    for b in gripper.boxes().fingers {
+        let lo = Vec3::from(b.min);
+        let hi = Vec3::from(b.max);
+        let steps = ((hi - lo) / spacing_m).ceil().max(Vec3::ONE);
+        let (nx, ny, nz) = (steps.x as usize, steps.y as usize, steps.z as usize);
+        for i in 0..=nx {
+            for j in 0..=ny {
+                for k in 0..=nz {
+                    let f = Vec3::new(
+                        i as f32 / nx as f32,
+                        j as f32 / ny as f32,
+                        k as f32 / nz as f32,
+                    );
+                    out.push(lo + (hi - lo) * f);
                 }
             }
         }
@@ -489,36 +869,107 @@ fn body_cells(spec: &graspmatch_core::GridSpec, gripper: &Gripper, clearance_m: 
     out
 }
 
-/// Whether the open gripper may hit something: a finger or palm cell is occupied, or is
-/// unknown next to an occupied cell (an observed surface continuing out of sight, as the
-/// hidden side of an object does). Unknown cells away from every surface (out of view) are
-/// no evidence either way and are allowed.
-fn may_collide(g: &graspmatch_core::TriGrid, body: &[usize]) -> bool {
-    use graspmatch_core::Cell;
-    let n = g.n();
-    body.iter().any(|&idx| match g.get_linear(idx) {
-        Cell::Occupied => true,
-        Cell::Empty => false,
-        Cell::Unknown => {
-            let (i, j, k) = (idx % n, (idx / n) % n, idx / (n * n));
-            let mut near = false;
-            for dk in -2i64..=2 {
-                for dj in -2i64..=2 {
-                    for di in -2i64..=2 {
-                        let (a, b, c) = (i as i64 + di, j as i64 + dj, k as i64 + dk);
-                        if a >= 0
-                            && b >= 0
-                            && c >= 0
-                            && (a as usize) < n
-                            && (b as usize) < n
-                            && (c as usize) < n
-                        {
-                            near |= g.get(a as usize, b as usize, c as usize) == Cell::Occupied;
-                        }
+/// The finest cells of the fingers and the palm (each box grown by a clearance), with
+/// their centres in the gripper frame.
+struct Body {
+    cells: Vec<(usize, Vec3)>,
+    n: usize,
+    cell_m: f32,
+    half_m: f32,
+}
+
+impl Body {
+    fn new(spec: &graspmatch_core::GridSpec, gripper: &Gripper, clearance_m: f32) -> Self {
+        let n = spec.finest();
+        let b = gripper.boxes();
+        let grow = |a: graspmatch_core::gripper::Aabb| graspmatch_core::gripper::Aabb {
+            min: a.min.map(|v| v - clearance_m),
+            max: a.max.map(|v| v + clearance_m),
+        };
+        let (f0, f1, palm) = (grow(b.fingers[0]), grow(b.fingers[1]), grow(b.palm));
+        let mut cells = Vec::new();
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    let c = spec.cell_centre(0, [i, j, k]);
+                    if f0.contains(c) || f1.contains(c) || palm.contains(c) {
+                        cells.push((i + n * (j + n * k), Vec3::from(c)));
                     }
                 }
             }
-            near
         }
-    })
+        Self {
+            cells,
+            n,
+            cell_m: spec.side_m() / n as f32,
+            half_m: 0.5 * spec.side_m(),
+        }
+    }
+
+    /// Whether the open gripper at `pose` may hit something in grid `g` (extracted at
+    /// `pose`): a finger or palm cell is occupied, or is unknown next to an occupied cell
+    /// (an observed surface continuing out of sight, as the hidden side of an object
+    /// does). Unknown cells away from every surface (out of view) are no evidence either
+    /// way and are allowed, unless they lie under an observed surface (`heights`). Cells
+    /// within `band` of the plane, and the occupied cells of the table's surface, are left
+    /// to the plane test: the table is known to be solid below its surface, and its cells
+    /// would otherwise keep every fingertip 6 mm off it.
+    fn may_collide(
+        &self,
+        g: &graspmatch_core::TriGrid,
+        pose: &Pose,
+        plane: Option<&Plane>,
+        band: f32,
+        heights: Option<&Heights>,
+    ) -> bool {
+        use graspmatch_core::Cell;
+        let n = self.n;
+        // Plane distance of a point in the gripper frame: affine in it.
+        let (base, normal) = match plane {
+            Some(pl) => (
+                pl.distance(pose.translation),
+                pose.inverse_transform_vector(pl.normal),
+            ),
+            None => (f32::INFINITY, Vec3::ZERO),
+        };
+        let height = |q: Vec3| base + normal.dot(q);
+        let centre = |i: usize, j: usize, k: usize| {
+            Vec3::new(
+                -self.half_m + (i as f32 + 0.5) * self.cell_m,
+                -self.half_m + (j as f32 + 0.5) * self.cell_m,
+                -self.half_m + (k as f32 + 0.5) * self.cell_m,
+            )
+        };
+        self.cells.iter().any(|&(idx, local)| {
+            if height(local) < band {
+                return false;
+            }
+            match g.get_linear(idx) {
+                Cell::Occupied => true,
+                Cell::Empty => false,
+                Cell::Unknown => {
+                    if heights
+                        .is_some_and(|h| h.under_surface(pose.transform_point(local), self.cell_m))
+                    {
+                        return true;
+                    }
+                    let (i, j, k) = (idx % n, (idx / n) % n, idx / (n * n));
+                    let lo = |v: usize| v.saturating_sub(2);
+                    let hi = |v: usize| (v + 2).min(n - 1);
+                    for c in lo(k)..=hi(k) {
+                        for b in lo(j)..=hi(j) {
+                            for a in lo(i)..=hi(i) {
+                                if g.get(a, b, c) == Cell::Occupied
+                                    && height(centre(a, b, c)) >= band
+                                {
+                                    return true;
+                                }
+                            }
+                        }
+                    }
+                    false
+                }
+            }
+        })
+    }
 }

@@ -181,3 +181,32 @@ pub fn normals(
         })
         .collect()
 }
+
+/// The direction, in `plane`, of the longer side of the smallest-area rectangle holding
+/// `pts` projected onto it (searched in 3° steps): a box's edges, even for a cube whose
+/// principal axes are arbitrary.
+pub fn footprint_axis(pts: &[Vec3], plane: &Plane) -> Vec3 {
+    let (u, v) = plane.normal.any_orthonormal_pair();
+    let flat: Vec<(f32, f32)> = pts.iter().map(|p| (p.dot(u), p.dot(v))).collect();
+    let mut best = (f32::INFINITY, u);
+    for step in 0..30 {
+        let a = (step as f32 * 3.0).to_radians();
+        let (s, c) = a.sin_cos();
+        let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+        for &(x, y) in &flat {
+            let e = [c * x + s * y, -s * x + c * y];
+            for k in 0..2 {
+                lo[k] = lo[k].min(e[k]);
+                hi[k] = hi[k].max(e[k]);
+            }
+        }
+        let (w0, w1) = (hi[0] - lo[0], hi[1] - lo[1]);
+        let area = w0 * w1;
+        if area < best.0 {
+            let first = u * c + v * s;
+            let second = -u * s + v * c;
+            best = (area, if w0 >= w1 { first } else { second });
+        }
+    }
+    best.1
+}

@@ -22,6 +22,10 @@ fn shapes() -> Vec<Mesh> {
 }
 
 fn database(spec: &GridSpec) -> GridDatabase {
+    database_of(&shapes(), spec)
+}
+
+fn database_of(meshes: &[Mesh], spec: &GridSpec) -> GridDatabase {
     let params = DatasetParams {
         good_per_object: 25,
         bad_per_object: 27,
@@ -30,7 +34,7 @@ fn database(spec: &GridSpec) -> GridDatabase {
         ..DatasetParams::default()
     };
     let mut db = GridDatabase::new(spec.clone());
-    for (i, m) in shapes().iter().enumerate() {
+    for (i, m) in meshes.iter().enumerate() {
         let d = build_object(
             m,
             &Gripper::pr2(),
@@ -196,4 +200,108 @@ fn hybrid_ranking_orders_by_the_mean_of_both_scores() {
             && hybrid_score(g.evaluation.score, g.baseline) <= best_hybrid + 1e-12),
         "a grasp ranked by matching has a higher hybrid score than the hybrid ranking's best"
     );
+}
+
+/// One noisy view of `mesh` (world frame) on the table `z = 0`.
+fn view_of(mesh: &Mesh, eye: Vec3, seed: u64) -> Observations {
+    let sim = SimScene::new(std::slice::from_ref(mesh), Some(0.0)).expect("sim");
+    let (lo, hi) = mesh.bounds();
+    let cam = look_at(eye, 0.5 * (lo + hi));
+    let img = sim.render(&Intrinsics::vga(), &cam, &NoiseModel::kinect(), seed);
+    Observations::new(vec![View::Depth {
+        image: img,
+        world_from_camera: cam,
+    }])
+    .expect("obs")
+}
+
+#[test]
+fn a_flat_bar_and_a_small_cube_get_grasps_that_hold_and_a_wide_ball_is_refused() {
+    use graspmatch_physics::{ObjectParams, PhysicsObject, TrialParams, run_trial};
+    let spec = GridSpec::zhang2011();
+    // The database holds small and flat things too (a 2.4 cm cube, a 1 cm plate), none
+    // of the test objects' sizes.
+    let mut meshes = shapes();
+    meshes.push(Mesh::cuboid(Vec3::splat(0.012)));
+    meshes.push(Mesh::cuboid(Vec3::new(0.05, 0.02, 0.005)));
+    let db = database_of(&meshes, &spec);
+    let gripper = Gripper::pr2();
+    let matcher = Matcher::new(db.view(), MatchConfig::relaxed(), &gripper).expect("matcher");
+    let params = PlanParams {
+        candidates: 150,
+        top_k: 3,
+        ..PlanParams::default()
+    };
+    // A bar 1.5 cm thick (lower than the fingers are long: only a table-aware depth
+    // reaches it) and a 1.5 cm cube, from two sides each.
+    for (name, half) in [
+        ("bar", Vec3::new(0.06, 0.015, 0.0075)),
+        ("cube", Vec3::splat(0.0075)),
+    ] {
+        let at = graspmatch_geometry::Pose::from_translation(Vec3::new(0.0, 0.0, half.z));
+        let body = Mesh::cuboid(half);
+        let world = body.translated(Vec3::new(0.0, 0.0, half.z));
+        let physical = PhysicsObject::new(&body, &ObjectParams::default())
+            .expect("physics")
+            .place(at)
+            .expect("placed");
+        for (k, eye) in [Vec3::new(0.5, -0.25, 0.45), Vec3::new(-0.3, 0.45, 0.5)]
+            .into_iter()
+            .enumerate()
+        {
+            let obs = view_of(&world, eye, k as u64);
+            let result = plan(&obs, &matcher, &gripper, &params)
+                .unwrap_or_else(|e| panic!("{name}, view {k}: {e}"));
+            let sim = SimScene::new(std::slice::from_ref(&world), Some(0.0)).expect("sim");
+            for g in &result.grasps {
+                assert!(
+                    !sim.scene().gripper_collides(&gripper, &g.pose),
+                    "{name}, view {k}: a returned grasp collides with the true mesh"
+                );
+            }
+            for g in &result.grasps {
+                let r = run_trial(&physical, &gripper, &g.pose, &TrialParams::default());
+                eprintln!(
+                    "{name} {k}: score {:.3} match {:.3} base {:.3} at {:?} x {:?} y {:?}: {:?} {:.3}",
+                    g.score,
+                    g.evaluation.score,
+                    g.baseline,
+                    g.pose.translation,
+                    g.pose.transform_vector(Vec3::X),
+                    g.pose.transform_vector(Vec3::Y),
+                    r.outcome,
+                    r.closed_width_m
+                );
+            }
+            let r = run_trial(
+                &physical,
+                &gripper,
+                &result.grasps[0].pose,
+                &TrialParams::default(),
+            );
+            assert!(r.outcome.held(), "{name}, view {k}: the first grasp {r:?}");
+        }
+    }
+    // A 12 cm ball: wider than the 8.3 cm opening every way; refused, saying so.
+    let ball = Mesh::sphere(0.06, 3).translated(Vec3::new(0.0, 0.0, 0.06));
+    let obs = view_of(&ball, Vec3::new(0.5, -0.25, 0.45), 3);
+    match plan(&obs, &matcher, &gripper, &params) {
+        Err(graspmatch_plan::PlanError::NoGrasp(refusals)) => {
+            assert_eq!(refusals.len(), 1);
+            assert!(
+                matches!(refusals[0].reason, graspmatch_plan::Reason::TooWide { .. }),
+                "{:?}",
+                refusals[0]
+            );
+            assert!(
+                refusals[0].to_string().contains("too wide"),
+                "{}",
+                refusals[0]
+            );
+        }
+        other => panic!(
+            "the ball was not refused: {:?}",
+            other.map(|p| p.grasps.len())
+        ),
+    }
 }

@@ -502,6 +502,59 @@ pub enum ExperimentCommand {
     /// bin, the paper's "energy 10 to 20 often succeeds" checked (needs a database built
     /// with `--labels physics` or `both`).
     Labels(LabelsExperimentArgs),
+    /// The planning benchmark: `plan` with its defaults on single-view scenes of test
+    /// objects the database does not hold, alone and in clutter; the first grasps executed
+    /// in physics on the true meshes; top-1 and top-5 held, scenes without a grasp, time
+    /// per scene, per family.
+    Plan(PlanExperimentArgs),
+}
+
+/// Arguments of `experiment plan`.
+#[derive(Debug, Args)]
+pub struct PlanExperimentArgs {
+    /// The database (default: the one `graspmatch db default` built); it must not hold the
+    /// test objects (checked by file digest).
+    #[arg(long)]
+    pub db: Option<PathBuf>,
+    /// Test meshes (files or folders): objects the database was not built from.
+    #[arg(long, required = true, num_args = 1..)]
+    pub objects: Vec<PathBuf>,
+    /// Factor from the meshes' units to metres.
+    #[arg(long, default_value_t = 1.0)]
+    pub scale: f32,
+    /// Single-object scenes (views) per object.
+    #[arg(long, default_value_t = 1)]
+    pub views: usize,
+    /// Clutter scenes (3-6 test objects each, near or touching).
+    #[arg(long, default_value_t = 10)]
+    pub clutter: usize,
+    /// Grasps executed per scene, best first.
+    #[arg(long, default_value_t = 5)]
+    pub top: usize,
+    /// Candidates `plan` scores per scene.
+    #[arg(long, default_value_t = 500)]
+    pub candidates: usize,
+    /// The score grasps are ranked by (default: the database's).
+    #[arg(long, value_enum)]
+    pub score: Option<ScoreArg>,
+    /// Noise model: none, kinect or stereo.
+    #[arg(long, default_value = "kinect")]
+    pub noise: String,
+    /// Seed of the scenes and trials.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Physics trial parameters.
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    /// Which of the database's labels to match with.
+    #[arg(long, value_enum, default_value = "stored")]
+    pub match_labels: MatchLabelsArg,
+    /// Matching parameters (default: the database's).
+    #[command(flatten)]
+    pub source: ParamsSource,
+    /// Where to write plan.md, plan.json and the plot.
+    #[arg(long, default_value = "experiments")]
+    pub out_dir: PathBuf,
 }
 
 /// The scenes and grasps of the new-object benchmark (and of calibration).
@@ -779,6 +832,13 @@ pub struct PlanArgs {
     /// unseen space next to observed surfaces).
     #[arg(long, default_value_t = 500)]
     pub candidates: usize,
+    /// The least score a returned grasp must have; objects whose every candidate scores
+    /// below it are refused (default: 0.2 when ranking by calibrated probability, else 0).
+    #[arg(long)]
+    pub min_score: Option<f64>,
+    /// When no grasp is found (exit status 3), still write a grasps file with no grasps.
+    #[arg(long)]
+    pub write_empty: bool,
     /// Where to write the grasps file (default: standard output).
     #[arg(long)]
     pub out: Option<PathBuf>,

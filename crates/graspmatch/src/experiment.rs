@@ -47,6 +47,7 @@ pub fn run(cmd: ExperimentCommand) -> anyhow::Result<()> {
             Ok(())
         }
         ExperimentCommand::Generalisation(a) => generalisation(&a),
+        ExperimentCommand::Plan(a) => plan_experiment(&a),
         ExperimentCommand::DbSize(a) => db_size(&a),
         ExperimentCommand::Pruning(a) => pruning(&a),
         ExperimentCommand::Labels(a) => {
@@ -68,20 +69,16 @@ pub enum Held {
     MustBeHeld,
 }
 
-/// The benchmark's scenes on `paths` against `db`: meshes checked by digest against the
-/// database's sources (`held` says which way), scanned, tried in physics and scored.
-pub fn benchmark_scenes(
+/// The meshes of `paths` as benchmark objects: checked by digest against `db`'s sources
+/// (`held` says which way), with their family (from the generated file name, else `ycb`)
+/// and density (from the folder's `objects.json`, if any).
+pub fn test_objects(
     db: &Database,
     paths: &[PathBuf],
     held: Held,
-    object_counts: &[usize],
-    a: &crate::cli::SceneArgs,
-    calibration: Option<&graspmatch_core::Calibration>,
-) -> anyhow::Result<graspmatch_eval::generalisation::Outcome> {
-    use graspmatch_eval::generalisation::{GeneralisationParams, TestObject};
-    let matcher = crate::evaluate::open_matcher(db, &a.source, a.match_labels.set(), None)?;
-    let physics = crate::physics_labels::load_params(&a.physics)?;
-    let noise = crate::scan_cmd::noise_model(&a.noise)?;
+    scale: f32,
+) -> anyhow::Result<Vec<graspmatch_eval::generalisation::TestObject>> {
+    use graspmatch_eval::generalisation::TestObject;
     let sources = &db.metadata().sources;
     let mut objects = Vec::new();
     let mut manifests: std::collections::HashMap<PathBuf, _> = Default::default();
@@ -119,11 +116,29 @@ pub fn benchmark_scenes(
         objects.push(TestObject {
             name,
             family,
-            mesh: Mesh::load(&f, a.scale)?,
+            mesh: Mesh::load(&f, scale)?,
             held_out: index,
             density_kg_m3,
         });
     }
+    Ok(objects)
+}
+
+/// The benchmark's scenes on `paths` against `db`: meshes checked by digest against the
+/// database's sources (`held` says which way), scanned, tried in physics and scored.
+pub fn benchmark_scenes(
+    db: &Database,
+    paths: &[PathBuf],
+    held: Held,
+    object_counts: &[usize],
+    a: &crate::cli::SceneArgs,
+    calibration: Option<&graspmatch_core::Calibration>,
+) -> anyhow::Result<graspmatch_eval::generalisation::Outcome> {
+    use graspmatch_eval::generalisation::GeneralisationParams;
+    let matcher = crate::evaluate::open_matcher(db, &a.source, a.match_labels.set(), None)?;
+    let physics = crate::physics_labels::load_params(&a.physics)?;
+    let noise = crate::scan_cmd::noise_model(&a.noise)?;
+    let objects = test_objects(db, paths, held, a.scale)?;
     let params = GeneralisationParams {
         views: a.views,
         planner: a.planner,
@@ -175,6 +190,47 @@ pub fn generalisation(a: &crate::cli::GeneralisationArgs) -> anyhow::Result<()> 
     let md = graspmatch_eval::generalisation::write_report(&a.out_dir, &outcome)?;
     print!("{md}");
     println!("wrote {}", a.out_dir.join("generalisation.md").display());
+    Ok(())
+}
+
+/// `experiment plan`: the planning benchmark.
+pub fn plan_experiment(a: &crate::cli::PlanExperimentArgs) -> anyhow::Result<()> {
+    use graspmatch_eval::planning::{PlanBenchParams, plan_benchmark, write_plan_report};
+    let db = Database::open(&crate::db_cmd::resolve_db(a.db.as_deref())?)?;
+    let matcher = crate::evaluate::open_matcher(&db, &a.source, a.match_labels.set(), None)?;
+    let physics = crate::physics_labels::load_params(&a.physics)?;
+    let noise = crate::scan_cmd::noise_model(&a.noise)?;
+    if a.top == 0 || a.candidates == 0 {
+        bail!("--top and --candidates must be at least 1");
+    }
+    let objects = test_objects(&db, &a.objects, Held::MustBeNew, a.scale)?;
+    let plan_params = crate::plan_cmd::plan_params(&db, a.score, a.candidates, a.top)?;
+    let params = PlanBenchParams {
+        views: a.views,
+        clutter_scenes: a.clutter,
+        top: a.top,
+        noise,
+        seed: a.seed,
+        ..PlanBenchParams::default()
+    };
+    let bar = crate::progress::bar(
+        (objects.len() * a.views.max(1) + a.clutter) as u64,
+        "scenes",
+    );
+    let outcome = plan_benchmark(
+        &db,
+        a.match_labels.set(),
+        matcher.config(),
+        &objects,
+        &physics,
+        &plan_params,
+        &params,
+        &|| bar.inc(1),
+    )?;
+    bar.finish_and_clear();
+    let md = write_plan_report(&a.out_dir, &outcome)?;
+    print!("{md}");
+    println!("wrote {}", a.out_dir.join("plan.md").display());
     Ok(())
 }
 

@@ -1,6 +1,6 @@
 //! `graspmatch`: the command-line front end. Thin by design: arguments are parsed into a
 //! validated configuration and handed to the libraries; every error is printed once, on one
-//! line, and the process exits with status 2.
+//! line, and the process exits with status 2 (3 when `plan` found no grasp).
 
 mod bench;
 mod bench_physics;
@@ -63,7 +63,12 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
             eprintln!("graspmatch: error: {}", one_line(&err));
-            ExitCode::from(2)
+            // "Nothing to grasp here" is an answer, not bad input.
+            if err.downcast_ref::<plan_cmd::NoGrasp>().is_some() {
+                ExitCode::from(3)
+            } else {
+                ExitCode::from(2)
+            }
         }
     }
 }

@@ -2,12 +2,55 @@
 
 use anyhow::{Context, bail};
 use graspmatch_db::Database;
-use graspmatch_plan::{PlanParams, PlanScore, plan};
+use graspmatch_plan::{PlanError, PlanParams, PlanScore, plan};
 use graspmatch_render::{RenderOptions, render_grid, side_by_side, write_png};
 use graspmatch_sensor::PoseJson;
 
 use crate::cli::PlanArgs;
 use crate::grasps_io::{GraspRecord, GraspsFile, write_json_out};
+
+/// `plan` found no grasp on any of this many objects (exit status 3; the reasons are
+/// already on standard error).
+#[derive(Debug)]
+pub struct NoGrasp(pub usize);
+
+impl std::fmt::Display for NoGrasp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "no grasp found on any of the {} objects", self.0)
+    }
+}
+
+impl std::error::Error for NoGrasp {}
+
+/// The planning parameters `plan` uses on `db`: its defaults, with the score the database
+/// calls for (or `score`) and its calibration.
+pub fn plan_params(
+    db: &Database,
+    score: Option<crate::cli::ScoreArg>,
+    candidates: usize,
+    top: usize,
+) -> anyhow::Result<PlanParams> {
+    let score = match crate::params::score_for_db(score, db)? {
+        crate::cli::ScoreArg::Matching => PlanScore::Matching,
+        crate::cli::ScoreArg::Hybrid => PlanScore::Hybrid,
+        crate::cli::ScoreArg::Probability => PlanScore::Probability,
+    };
+    let calibration = crate::params::calibration_for_db(db)?;
+    // Only a calibrated probability has a threshold that means the same on every database.
+    let min_score = if score == PlanScore::Probability && calibration.is_some() {
+        graspmatch_plan::DEFAULT_MIN_PROBABILITY
+    } else {
+        0.0
+    };
+    Ok(PlanParams {
+        top_k: top,
+        candidates,
+        score,
+        calibration,
+        min_score,
+        ..PlanParams::default()
+    })
+}
 
 /// Runs `plan`.
 pub fn run(args: PlanArgs) -> anyhow::Result<()> {
@@ -31,21 +74,40 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
         Some(_) => bail!("--region needs xmin,ymin,zmin,xmax,ymax,zmax with min <= max"),
         None => None,
     };
+    let base = plan_params(&db, args.score, args.candidates, args.top)?;
+    let min_score = args.min_score.unwrap_or(base.min_score);
+    if !(0.0..=1.0).contains(&min_score) {
+        bail!("--min-score must be in [0, 1], got {min_score}");
+    }
     let params = PlanParams {
-        top_k: args.top,
-        candidates: args.candidates,
-        seed: args.seed,
         region,
         cluster: args.cluster,
-        score: match crate::params::score_for_db(args.score, &db)? {
-            crate::cli::ScoreArg::Matching => PlanScore::Matching,
-            crate::cli::ScoreArg::Hybrid => PlanScore::Hybrid,
-            crate::cli::ScoreArg::Probability => PlanScore::Probability,
-        },
-        calibration: crate::params::calibration_for_db(&db)?,
-        ..PlanParams::default()
+        seed: args.seed,
+        min_score,
+        ..base
     };
-    let result = plan(&obs, &matcher, &gripper, &params)?;
+    let result = match plan(&obs, &matcher, &gripper, &params) {
+        Ok(r) => r,
+        Err(PlanError::NoGrasp(refusals)) => {
+            for r in &refusals {
+                eprintln!("graspmatch plan: {r}");
+            }
+            if args.write_empty {
+                write_json_out(
+                    args.out.as_deref(),
+                    &GraspsFile {
+                        frame: "world".into(),
+                        grasps: Vec::new(),
+                    },
+                )?;
+            }
+            return Err(NoGrasp(refusals.len()).into());
+        }
+        Err(e) => return Err(e.into()),
+    };
+    for r in &result.refusals {
+        eprintln!("graspmatch plan: {r}");
+    }
     let t = result.timings;
     eprintln!(
         "graspmatch plan: {} objects, {} candidates scored; segmentation {:.0} ms, sampling {:.0} ms, extraction {:.0} ms, matching {:.0} ms",

@@ -688,6 +688,44 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
         "{md}"
     );
     assert!(out.join("generalisation-reliability.png").exists());
+    // The planning benchmark on the same objects: single scenes and one clutter scene,
+    // the first grasps executed in physics.
+    let o = graspmatch(&[
+        "experiment",
+        "plan",
+        "--db",
+        s(&db),
+        "--objects",
+        s(&test),
+        "--clutter",
+        "1",
+        "--top",
+        "2",
+        "--candidates",
+        "60",
+        "--trials",
+        "1",
+        "--out-dir",
+        s(&out),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("plan.json")).expect("report"))
+            .expect("json");
+    let scenes = report["scenes"].as_array().expect("scenes");
+    assert_eq!(scenes.len(), 3, "two single scenes and one of clutter");
+    assert_eq!(scenes[2]["clutter"], serde_json::json!(true));
+    for sc in scenes {
+        let grasps = sc["grasps"].as_array().expect("grasps");
+        assert!(grasps.len() <= 2);
+        assert!(grasps.is_empty() == sc["refusal"].is_string(), "{sc}");
+        for g in grasps {
+            assert!(g["held"].is_boolean() && g["collides"].is_boolean());
+        }
+    }
+    let md = std::fs::read_to_string(out.join("plan.md")).expect("md");
+    assert!(md.contains("| single objects |") && md.contains("| clutter |"), "{md}");
+    assert!(out.join("plan-topk.png").exists());
     // A mesh the database was built from is not a test object.
     let o = run(&objects.join("box.stl"));
     assert_eq!(o.status.code(), Some(2));

@@ -526,4 +526,34 @@ fn plan_returns_grasps_that_evaluate_scores_the_same() {
         &cam,
     ]);
     assert_eq!(o.status.code(), Some(2));
+    // A 12 cm ball: no grasp. Exit status 3, the reason per object, and an empty grasps
+    // file only when asked for.
+    let ball_dir = scan.join("ball");
+    std::fs::create_dir_all(&ball_dir).expect("dir");
+    let ball = ball_dir.join("ball.stl");
+    Mesh::sphere(0.06, 3).write_stl(&ball).expect("write");
+    ok(&graspmatch(&[
+        "scan",
+        "--objects",
+        s(&ball),
+        "--out-dir",
+        s(&ball_dir),
+    ]));
+    let cloud = s(&ball_dir.join("cloud.pcd")).to_string();
+    let none = ball_dir.join("none.json");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["plan", "--db", s(&db), "--cloud", &cloud, "--out", s(&none)];
+        args.extend(extra);
+        graspmatch(&args)
+    };
+    let o = run(&[]);
+    assert_eq!(o.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("object 0") && err.contains("too wide"), "{err}");
+    assert!(!none.exists());
+    let o = run(&["--write-empty"]);
+    assert_eq!(o.status.code(), Some(3));
+    let empty: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&none).expect("read")).expect("json");
+    assert_eq!(empty["grasps"], serde_json::json!([]));
 }

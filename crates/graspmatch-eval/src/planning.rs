@@ -1,0 +1,534 @@
+//! The planning benchmark: `plan` with its default settings on simulated single-view scenes
+//! of objects the database does not hold, alone and in clutter; the returned grasps are
+//! executed in the project's physics trial on the true meshes.
+//!
+//! A scene is one object resting in its most probable pose, or 3-6 of them at random
+//! positions and headings within a 15 cm radius (near or touching), seen once by a noisy
+//! camera (a random azimuth, 30-60° elevation, 0.55-0.8 m away). Each of the first `top`
+//! grasps returned is checked against the true meshes of every object (a grasp whose open
+//! gripper touches any of them fails) and, if free, tried in physics on the object it
+//! holds (the one most of whose surface samples lie in its closing region); in clutter the
+//! trial runs with that object alone on the table, so a neighbour pushed by the fingers is
+//! not modelled beyond the collision check. A grasp holds when its nominal trial holds;
+//! the share of its perturbed trials that held is reported beside.
+
+use std::time::Instant;
+
+use glam::{Quat, Vec3};
+use graspmatch_core::{Gripper, MatchConfig, Matcher};
+use graspmatch_db::Database;
+use graspmatch_geometry::stable::stable_poses;
+use graspmatch_geometry::{Mesh, Pose};
+use graspmatch_physics::{PhysicsObject, PhysicsParams, PlacedObject, label_grasp};
+use graspmatch_plan::{PlanError, PlanParams, plan};
+use graspmatch_sensor::simulate::{NoiseModel, SimScene};
+use graspmatch_sensor::{Intrinsics, Observations, View, look_at};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::experiments::{ExperimentError, object_ranges};
+use crate::generalisation::TestObject;
+
+/// Parameters of the planning benchmark.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanBenchParams {
+    /// Single-object scenes (views) per test object.
+    pub views: usize,
+    /// Clutter scenes.
+    pub clutter_scenes: usize,
+    /// Fewest and most objects in a clutter scene.
+    pub clutter_objects: [usize; 2],
+    /// Grasps executed per scene, best first.
+    pub top: usize,
+    /// Sensor noise.
+    pub noise: NoiseModel,
+    /// Seed of the scenes and trials.
+    pub seed: u64,
+}
+
+impl Default for PlanBenchParams {
+    fn default() -> Self {
+        Self {
+            views: 1,
+            clutter_scenes: 10,
+            clutter_objects: [3, 6],
+            top: 5,
+            noise: NoiseModel::kinect(),
+            seed: 1,
+        }
+    }
+}
+
+/// One executed grasp.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ExecutedGrasp {
+    /// Its rank (0 = the first returned).
+    pub rank: usize,
+    /// The score `plan` ranked it by.
+    pub score: f64,
+    /// The object it holds (index into the scene's objects), if any.
+    pub object: Option<usize>,
+    /// Its open gripper touches a true mesh or the table.
+    pub collides: bool,
+    /// The nominal trial held.
+    pub held: bool,
+    /// The share of its trials (nominal and perturbed) that held.
+    pub held_share: f32,
+    /// `world_from_gripper`: position and `[x, y, z, w]`.
+    pub pose: ([f32; 3], [f32; 4]),
+}
+
+/// One scene of the benchmark.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SceneResult {
+    /// Its objects' names.
+    pub objects: Vec<String>,
+    /// Its objects' families (a single object's, or `clutter`).
+    pub family: String,
+    /// More than one object.
+    pub clutter: bool,
+    /// Every object fits the gripper's opening across its narrowest side.
+    pub fits: bool,
+    /// Why `plan` returned nothing, if it did not.
+    pub refusal: Option<String>,
+    /// Candidates scored.
+    pub scored: usize,
+    /// The grasps executed, best first.
+    pub grasps: Vec<ExecutedGrasp>,
+    /// Wall time of `plan`, seconds.
+    pub seconds: f64,
+}
+
+impl SceneResult {
+    /// Whether one of the first `k` grasps held.
+    pub fn success_within(&self, k: usize) -> bool {
+        self.grasps.iter().take(k).any(|g| g.held)
+    }
+}
+
+/// The benchmark's result.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PlanOutcome {
+    /// Every scene.
+    pub scenes: Vec<SceneResult>,
+    /// The matching parameters.
+    pub config: MatchConfig,
+    /// The planning parameters.
+    pub plan: PlanParams,
+    /// The benchmark's parameters.
+    pub params: PlanBenchParams,
+}
+
+/// A random view of `target`: azimuth anywhere, elevation 30-60°, 0.55-0.8 m away.
+pub fn random_camera(target: Vec3, rng: &mut ChaCha8Rng) -> Pose {
+    let az = rng.random::<f32>() * std::f32::consts::TAU;
+    let el = (30.0 + 30.0 * rng.random::<f32>()).to_radians();
+    let dist = 0.55 + 0.25 * rng.random::<f32>();
+    let eye = target + dist * Vec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+    look_at(eye, target)
+}
+
+/// A test object placed on the table: its mesh in the world, its physics body, surface
+/// samples to tell which object a grasp holds.
+struct Placed {
+    name: String,
+    mesh: Mesh,
+    physical: PlacedObject,
+    samples: Vec<Vec3>,
+    /// Its narrowest extent (of width, depth and height), metres.
+    narrowest_m: f32,
+}
+
+fn place(
+    object: &TestObject,
+    physics: &PhysicsParams,
+    heading: f32,
+    offset: Vec3,
+    seed: u64,
+) -> Result<Option<Placed>, ExperimentError> {
+    let Some(stable) = stable_poses(&object.mesh, 3, 0.05)?.first().copied() else {
+        return Ok(None);
+    };
+    let rested = object
+        .mesh
+        .transformed(|v| stable.table_from_object.transform_point(v));
+    let (lo, hi) = rested.bounds();
+    let extent = hi - lo;
+    // Centred over `offset`, turned by `heading` about the vertical.
+    let centre = Vec3::new(0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y), 0.0);
+    let world_from_object = Pose::from_parts(offset, Quat::from_rotation_z(heading))
+        * Pose::from_translation(-centre)
+        * stable.table_from_object;
+    let mesh = object
+        .mesh
+        .transformed(|v| world_from_object.transform_point(v));
+    let mut object_params = physics.object.clone();
+    if let Some(d) = object.density_kg_m3.filter(|d| d.is_finite() && *d > 0.0) {
+        object_params.density_kg_m3 = d;
+    }
+    let physical = PhysicsObject::new(&object.mesh, &object_params)
+        .and_then(|p| p.place(world_from_object))
+        .map_err(|e| ExperimentError::Other(format!("{}: {e}", object.name)))?;
+    let table = mesh.area_table();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let samples = (0..1500)
+        .map(|_| mesh.sample_surface(&table, &mut rng).0)
+        .collect();
+    Ok(Some(Placed {
+        name: object.name.clone(),
+        mesh,
+        physical,
+        samples,
+        narrowest_m: extent.x.min(extent.y).min(extent.z),
+    }))
+}
+
+/// The object whose surface samples fill the closing region of `pose` most, if any does.
+fn held_object(placed: &[Placed], gripper: &Gripper, pose: &Pose) -> Option<usize> {
+    let region = gripper.boxes().closing_region;
+    let grow = 0.005;
+    placed
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let n = p
+                .samples
+                .iter()
+                .filter(|&&s| {
+                    let q = pose.inverse_transform_point(s);
+                    (0..3).all(|a| q[a] >= region.min[a] - grow && q[a] <= region.max[a] + grow)
+                })
+                .count();
+            (i, n)
+        })
+        .filter(|&(_, n)| n > 0)
+        .max_by_key(|&(i, n)| (n, std::cmp::Reverse(i)))
+        .map(|(i, _)| i)
+}
+
+/// Runs the benchmark: single-object scenes of each of `objects`, then clutter scenes of
+/// random draws from them; `plan` with `plan_params` against `db` (labels `labels`,
+/// matching `config`); `progress` is called after each scene.
+#[allow(clippy::too_many_arguments)]
+pub fn plan_benchmark(
+    db: &Database,
+    labels: graspmatch_db::LabelSet,
+    config: &MatchConfig,
+    objects: &[TestObject],
+    physics: &PhysicsParams,
+    plan_params: &PlanParams,
+    params: &PlanBenchParams,
+    progress: &(dyn Fn() + Sync),
+) -> Result<PlanOutcome, ExperimentError> {
+    if objects.is_empty() {
+        return Err(ExperimentError::Other("no test objects".into()));
+    }
+    let view = db.view_for(labels)?;
+    let _ = object_ranges(db)?;
+    let gripper: Gripper = db.metadata().gripper.clone();
+    let matcher = Matcher::new(view, config.clone(), &gripper)?;
+    let mut layouts: Vec<Vec<(usize, f32, Vec3)>> = Vec::new();
+    for (o, _) in objects.iter().enumerate() {
+        for _ in 0..params.views.max(1) {
+            layouts.push(vec![(o, 0.0, Vec3::ZERO)]);
+        }
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(params.seed ^ 0xC1u64 << 40);
+    let [fewest, most] = params.clutter_objects;
+    let (fewest, most) = (fewest.max(2), most.max(fewest.max(2)));
+    for _ in 0..params.clutter_scenes {
+        let k = rng.random_range(fewest..=most).min(objects.len());
+        let mut layout: Vec<(usize, f32, Vec3)> = Vec::new();
+        let mut circles: Vec<(Vec3, f32)> = Vec::new();
+        let mut tries = 0;
+        while layout.len() < k && tries < 400 {
+            tries += 1;
+            let o = rng.random_range(0..objects.len());
+            if layout.iter().any(|l| l.0 == o) {
+                continue;
+            }
+            let (lo, hi) = objects[o].mesh.bounds();
+            let r = 0.5 * Vec3::new(hi.x - lo.x, hi.y - lo.y, hi.z - lo.z).max_element();
+            let a = rng.random::<f32>() * std::f32::consts::TAU;
+            let d = 0.15 * rng.random::<f32>().sqrt();
+            let at = Vec3::new(d * a.cos(), d * a.sin(), 0.0);
+            // Near or touching, never overlapping (by bounding circles).
+            if circles.iter().all(|&(c, rc)| c.distance(at) >= rc + r) {
+                circles.push((at, r));
+                layout.push((o, rng.random::<f32>() * std::f32::consts::TAU, at));
+            }
+        }
+        if layout.len() >= 2 {
+            layouts.push(layout);
+        }
+    }
+    let mut scenes = Vec::with_capacity(layouts.len());
+    for (s, layout) in layouts.iter().enumerate() {
+        let scene_seed = params.seed ^ ((s as u64) << 20);
+        let mut placed = Vec::new();
+        for &(o, heading, at) in layout {
+            if let Some(p) = place(&objects[o], physics, heading, at, scene_seed ^ o as u64)? {
+                placed.push(p);
+            }
+        }
+        if placed.is_empty() {
+            continue;
+        }
+        let meshes: Vec<Mesh> = placed.iter().map(|p| p.mesh.clone()).collect();
+        let sim = SimScene::new(&meshes, Some(0.0))?;
+        let (lo, hi) = meshes
+            .iter()
+            .map(Mesh::bounds)
+            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(a, b), (l, h)| {
+                (a.min(l), b.max(h))
+            });
+        let target = 0.5 * (lo + hi);
+        let mut rng = ChaCha8Rng::seed_from_u64(scene_seed);
+        let camera = random_camera(target, &mut rng);
+        let image = sim.render(&Intrinsics::vga(), &camera, &params.noise, rng.random());
+        let obs = Observations::new(vec![View::Depth {
+            image,
+            world_from_camera: camera,
+        }])?;
+        let clutter = placed.len() > 1;
+        let family = if clutter {
+            "clutter".to_string()
+        } else {
+            objects[layout[0].0].family.clone()
+        };
+        let fits = placed
+            .iter()
+            .all(|p| p.narrowest_m <= gripper.max_opening_m - 0.004);
+        let t = Instant::now();
+        let result = plan(
+            &obs,
+            &matcher,
+            &gripper,
+            &PlanParams {
+                top_k: params.top.max(1),
+                seed: scene_seed,
+                ..plan_params.clone()
+            },
+        );
+        let seconds = t.elapsed().as_secs_f64();
+        let (planned, refusal, scored) = match result {
+            Ok(p) => {
+                let scored = p.scored;
+                (p.grasps, None, scored)
+            }
+            Err(e @ (PlanError::NoGrasp(_) | PlanError::Nothing(_))) => {
+                (Vec::new(), Some(e.to_string()), 0)
+            }
+            Err(PlanError::Core(e)) => return Err(e.into()),
+        };
+        let grasps = planned
+            .par_iter()
+            .enumerate()
+            .map(|(rank, g)| {
+                let collides = sim.scene().gripper_collides(&gripper, &g.pose);
+                let object = held_object(&placed, &gripper, &g.pose);
+                let (held, held_share) = match (collides, object) {
+                    (false, Some(o)) => {
+                        let label = label_grasp(
+                            &placed[o].physical,
+                            &gripper,
+                            &g.pose,
+                            &physics.trial,
+                            scene_seed.wrapping_mul(31).wrapping_add(rank as u64),
+                        );
+                        let nominal = label.results.first().is_some_and(|r| r.outcome.held());
+                        (nominal, label.success())
+                    }
+                    _ => (false, 0.0),
+                };
+                ExecutedGrasp {
+                    rank,
+                    score: g.score,
+                    object,
+                    collides,
+                    held,
+                    held_share,
+                    pose: (g.pose.translation.to_array(), g.pose.rotation.to_array()),
+                }
+            })
+            .collect();
+        scenes.push(SceneResult {
+            objects: placed.iter().map(|p| p.name.clone()).collect(),
+            family,
+            clutter,
+            fits,
+            refusal,
+            scored,
+            grasps,
+            seconds,
+        });
+        progress();
+    }
+    Ok(PlanOutcome {
+        scenes,
+        config: config.clone(),
+        plan: plan_params.clone(),
+        params: params.clone(),
+    })
+}
+
+/// The figures of a group of scenes.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct PlanSummary {
+    /// The group's name.
+    pub name: String,
+    /// Scenes.
+    pub scenes: usize,
+    /// Share of scenes whose first grasp held.
+    pub top1: f64,
+    /// Share of scenes in which one of the first five held.
+    pub top5: f64,
+    /// Share of scenes without a grasp.
+    pub empty: f64,
+    /// Scenes without a grasp whose objects all fit the gripper.
+    pub empty_fitting: usize,
+    /// Returned grasps (of those executed) whose open gripper touches a true mesh.
+    pub colliding: usize,
+    /// Grasps executed.
+    pub executed: usize,
+    /// Mean wall time of `plan`, seconds.
+    pub mean_seconds: f64,
+}
+
+/// The figures of `scenes` under `name`.
+pub fn summarise_plans(name: &str, scenes: &[&SceneResult]) -> PlanSummary {
+    let n = scenes.len().max(1) as f64;
+    let share =
+        |f: &dyn Fn(&SceneResult) -> bool| scenes.iter().filter(|s| f(s)).count() as f64 / n;
+    PlanSummary {
+        name: name.to_string(),
+        scenes: scenes.len(),
+        top1: share(&|s| s.success_within(1)),
+        top5: share(&|s| s.success_within(5)),
+        empty: share(&|s| s.grasps.is_empty()),
+        empty_fitting: scenes
+            .iter()
+            .filter(|s| s.grasps.is_empty() && s.fits)
+            .count(),
+        colliding: scenes
+            .iter()
+            .flat_map(|s| &s.grasps)
+            .filter(|g| g.collides)
+            .count(),
+        executed: scenes.iter().map(|s| s.grasps.len()).sum(),
+        mean_seconds: scenes.iter().map(|s| s.seconds).sum::<f64>() / n,
+    }
+}
+
+/// Summaries: single objects, clutter, all, then each family of single objects.
+pub fn plan_summaries(outcome: &PlanOutcome) -> Vec<PlanSummary> {
+    let all: Vec<&SceneResult> = outcome.scenes.iter().collect();
+    let single: Vec<&SceneResult> = all.iter().copied().filter(|s| !s.clutter).collect();
+    let clutter: Vec<&SceneResult> = all.iter().copied().filter(|s| s.clutter).collect();
+    let mut out = vec![
+        summarise_plans("single objects", &single),
+        summarise_plans("clutter", &clutter),
+        summarise_plans("all", &all),
+    ];
+    let mut families: Vec<&str> = single.iter().map(|s| s.family.as_str()).collect();
+    families.sort_unstable();
+    families.dedup();
+    for f in families {
+        let group: Vec<&SceneResult> = single.iter().copied().filter(|s| s.family == f).collect();
+        out.push(summarise_plans(f, &group));
+    }
+    out
+}
+
+/// The benchmark's Markdown summary.
+pub fn plan_markdown(outcome: &PlanOutcome) -> String {
+    let mut md = String::from(
+        "# Planning: new objects, one noisy view, the first grasps executed in physics\n\n",
+    );
+    md.push_str(&format!(
+        "`plan` with the default settings ({} candidates, ranked by {:?}); {} grasps \
+         executed per scene.\n\n",
+        outcome.plan.candidates, outcome.plan.score, outcome.params.top
+    ));
+    md.push_str(
+        "| scenes | n | top-1 held | top-5 held | no grasp | no grasp, fits | colliding | s per scene |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for s in plan_summaries(outcome) {
+        if s.scenes == 0 {
+            continue;
+        }
+        md.push_str(&format!(
+            "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {}/{} | {:.2} |\n",
+            s.name,
+            s.scenes,
+            s.top1,
+            s.top5,
+            s.empty,
+            s.empty_fitting,
+            s.colliding,
+            s.executed,
+            s.mean_seconds
+        ));
+    }
+    let refused: Vec<&SceneResult> = outcome
+        .scenes
+        .iter()
+        .filter(|s| s.refusal.is_some())
+        .collect();
+    if !refused.is_empty() {
+        md.push_str("\nScenes without a grasp:\n\n");
+        for s in refused {
+            md.push_str(&format!(
+                "- {}: {}\n",
+                s.objects.join(", "),
+                s.refusal.as_deref().unwrap_or("")
+            ));
+        }
+    }
+    md
+}
+
+/// Writes `plan.json`, `plan.md` and `plan-topk.{png,svg}` (share of scenes with a held
+/// grasp within the first k) into `dir`; returns the Markdown.
+pub fn write_plan_report(
+    dir: &std::path::Path,
+    outcome: &PlanOutcome,
+) -> Result<String, ExperimentError> {
+    let io = |e: std::io::Error| ExperimentError::Other(format!("{}: {e}", dir.display()));
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let md = plan_markdown(outcome);
+    let mut series = Vec::new();
+    for (name, clutter) in [("single objects", false), ("clutter", true)] {
+        let group: Vec<&SceneResult> = outcome
+            .scenes
+            .iter()
+            .filter(|s| s.clutter == clutter)
+            .collect();
+        if group.is_empty() {
+            continue;
+        }
+        let pts = (1..=outcome.params.top.max(1))
+            .map(|k| {
+                let held = group.iter().filter(|s| s.success_within(k)).count();
+                (k as f64, held as f64 / group.len() as f64)
+            })
+            .collect();
+        series.push((name.to_string(), pts));
+    }
+    crate::plots::write_lines(
+        &dir.join("plan-topk"),
+        "Planning: share of scenes with a held grasp among the first k",
+        "k (grasps executed, best first)",
+        "share of scenes",
+        false,
+        &series,
+    )
+    .map_err(|e| ExperimentError::Other(e.to_string()))?;
+    let json =
+        serde_json::to_vec_pretty(outcome).map_err(|e| ExperimentError::Other(e.to_string()))?;
+    graspmatch_geometry::atomic::write_atomic(&dir.join("plan.json"), &json).map_err(io)?;
+    graspmatch_geometry::atomic::write_atomic(&dir.join("plan.md"), md.as_bytes()).map_err(io)?;
+    Ok(md)
+}

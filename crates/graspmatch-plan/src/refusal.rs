@@ -1,0 +1,218 @@
+//! Why the planner found no grasp on an object: what was tried, what stopped each try, and
+//! the one reason to tell a user (too wide for the opening, too low above the table, every
+//! pose collides).
+
+use glam::Vec3;
+use graspmatch_core::Gripper;
+use serde::Serialize;
+
+use crate::scene::{Plane, pca};
+
+/// What stopped the poses tried on one object.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct Tally {
+    /// Poses tried.
+    pub tried: usize,
+    /// A finger or the palm would come closer to the table than the clearance.
+    pub below_table: usize,
+    /// The open gripper's fingers or palm hold observed points.
+    pub hits_points: usize,
+    /// The closing region holds too few observed points (it would grasp air).
+    pub empty: usize,
+    /// The open gripper reaches into unseen space next to an observed surface, or its grid
+    /// shows an occupied cell in a finger or the palm.
+    pub unseen: usize,
+    /// Poses that passed every test.
+    pub kept: usize,
+}
+
+impl Tally {
+    /// Adds `other`'s counts to these.
+    pub fn add(&mut self, other: &Tally) {
+        self.tried += other.tried;
+        self.below_table += other.below_table;
+        self.hits_points += other.hits_points;
+        self.empty += other.empty;
+        self.unseen += other.unseen;
+        self.kept += other.kept;
+    }
+}
+
+/// The reason given for an object without a grasp.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "reason", rename_all = "snake_case")]
+pub enum Reason {
+    /// Wider than the gripper opens across every side it can be reached from.
+    TooWide {
+        /// Its narrowest width seen across the table, metres.
+        width_m: f32,
+        /// Its height above the table, metres.
+        height_m: f32,
+        /// The gripper's opening, metres.
+        opening_m: f32,
+    },
+    /// Its top is lower above the table than the fingertips may come.
+    TooFlat {
+        /// Its height above the table, metres.
+        height_m: f32,
+        /// How far above the table the fingertips stop, metres.
+        clearance_m: f32,
+    },
+    /// Every pose tried collides or grasps air.
+    EveryPoseFails,
+    /// Candidates were found, but none scored the planner's least score.
+    LowScore {
+        /// The best score among them.
+        best: f64,
+        /// The least score a returned grasp must have.
+        least: f64,
+    },
+}
+
+/// One object the planner found no grasp on.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Refusal {
+    /// Its cluster (0 = the largest).
+    pub cluster: usize,
+    /// Its observed points.
+    pub points: usize,
+    /// Its centre (the centroid of its observed points), world frame, metres.
+    pub centre: [f32; 3],
+    /// Why.
+    #[serde(flatten)]
+    pub reason: Reason,
+    /// What stopped the poses tried.
+    pub tally: Tally,
+}
+
+impl std::fmt::Display for Refusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let [x, y, z] = self.centre;
+        write!(
+            f,
+            "object {} ({} points at {x:.3},{y:.3},{z:.3}): ",
+            self.cluster, self.points
+        )?;
+        let t = &self.tally;
+        match self.reason {
+            Reason::TooWide {
+                width_m,
+                height_m,
+                opening_m,
+            } => write!(
+                f,
+                "too wide for the gripper: {:.1} cm across at its narrowest and {:.1} cm \
+                 high, the fingers open {:.1} cm",
+                width_m * 100.0,
+                height_m * 100.0,
+                opening_m * 100.0
+            ),
+            Reason::TooFlat {
+                height_m,
+                clearance_m,
+            } => write!(
+                f,
+                "too flat: its top is {:.1} mm above the table, the fingertips stop {:.1} mm \
+                 above it",
+                height_m * 1e3,
+                clearance_m * 1e3
+            ),
+            Reason::LowScore { best, least } => write!(
+                f,
+                "no candidate is likely to hold: the best of {} scored {best:.2}, below the \
+                 least score {least:.2}",
+                t.kept
+            ),
+            Reason::EveryPoseFails => write!(
+                f,
+                "every one of {} poses tried fails: {} reach below the table, {} hit observed \
+                 points, {} hold too few points, {} reach into unseen space next to a surface",
+                t.tried, t.below_table, t.hits_points, t.empty, t.unseen
+            ),
+        }
+    }
+}
+
+/// What the planner knows of an object's size from its observed points.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ObjectShape {
+    /// Observed points.
+    pub points: usize,
+    /// Their centroid, world frame, metres.
+    pub centre: [f32; 3],
+    /// Its narrowest width across the table (the smaller extent along the principal axes
+    /// of its points projected on the plane), metres; `None` without a plane.
+    pub width_m: Option<f32>,
+    /// Its height above the table, metres; `None` without a plane.
+    pub height_m: Option<f32>,
+}
+
+impl ObjectShape {
+    /// Measures the object of points `pts` standing on `plane`.
+    pub fn measure(pts: &[Vec3], plane: Option<&Plane>) -> Self {
+        let (centre, _, _) = pca(pts);
+        let (width_m, height_m) = match plane {
+            Some(pl) => {
+                let height = pts.iter().map(|&p| pl.distance(p)).fold(0.0f32, f32::max);
+                let flat: Vec<Vec3> = pts
+                    .iter()
+                    .map(|&p| p - pl.normal * pl.distance(p))
+                    .collect();
+                let (c, axes, _) = pca(&flat);
+                let extent = |a: Vec3| {
+                    let (lo, hi) =
+                        flat.iter()
+                            .fold((f32::INFINITY, f32::NEG_INFINITY), |acc, &p| {
+                                let t = (p - c).dot(a);
+                                (acc.0.min(t), acc.1.max(t))
+                            });
+                    hi - lo
+                };
+                (
+                    Some(extent(axes.x_axis).min(extent(axes.y_axis))),
+                    Some(height),
+                )
+            }
+            None => (None, None),
+        };
+        Self {
+            points: pts.len(),
+            centre: centre.to_array(),
+            width_m,
+            height_m,
+        }
+    }
+}
+
+/// The refusal of cluster `cluster` of shape `shape` after `tally`; `best_score` is the
+/// best score of its candidates when it had some, all below the planner's least score.
+pub fn refuse(
+    cluster: usize,
+    shape: &ObjectShape,
+    gripper: &Gripper,
+    clearance_m: f32,
+    tally: Tally,
+    best_score: Option<(f64, f64)>,
+) -> Refusal {
+    let opening = gripper.max_opening_m;
+    let reason = match (shape.width_m, shape.height_m, best_score) {
+        (Some(w), Some(h), _) if w > opening && h > opening => Reason::TooWide {
+            width_m: w,
+            height_m: h,
+            opening_m: opening,
+        },
+        (_, Some(h), _) if h < clearance_m + 0.002 => Reason::TooFlat {
+            height_m: h,
+            clearance_m,
+        },
+        (_, _, Some((best, least))) => Reason::LowScore { best, least },
+        _ => Reason::EveryPoseFails,
+    };
+    Refusal {
+        cluster,
+        points: shape.points,
+        centre: shape.centre,
+        reason,
+        tally,
+    }
+}
