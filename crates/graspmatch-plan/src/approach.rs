@@ -21,9 +21,7 @@ pub struct SearchParams {
     pub depths_m: Vec<f32>,
     /// Closing-axis rotations tried about each normal approach (evenly over 180°).
     pub rotations: usize,
-    /// Tilts of the approach from the inward normal, about the pads' height axis (the
-    /// closing axis turns with it, as GPD's hand search turns about the curvature axis),
-    /// radians.
+    /// Tilts of the approach from the inward normal about the closing axis, radians.
     pub tilts_rad: Vec<f32>,
     /// Closing axes tried (evenly over 180° about the vertical) for the approach straight
     /// down onto the table, at every sampled point; 0 = none.
@@ -145,10 +143,15 @@ pub fn poses_at(
     if across == Vec3::ZERO {
         across = x0.any_orthonormal_vector();
     }
+    let z0 = x0.cross(across);
     for &tilt in &search.tilts_rad {
+        // About the closing axis: the fingers still close across the object; the palm
+        // comes from further along it. (Tilting about the pads' height axis, as GPD's
+        // hand search does, turned the closing axis up into edge pinches that held in
+        // under half the physics trials.)
         let (s, c) = tilt.sin_cos();
-        let x = (x0 * c + across * s).normalize();
-        let y_base = (across * c - x0 * s).normalize();
+        let x = (x0 * c + z0 * s).normalize();
+        let y_base = across;
         if !allowed(x) {
             continue;
         }

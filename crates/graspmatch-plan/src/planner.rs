@@ -494,6 +494,14 @@ pub fn candidates(
         plane,
         band,
         heights: plane.map(|pl| Heights::new(pl, &standing)),
+        completed: plane.map(|pl| {
+            let mut all = standing.clone();
+            for ids in &objs {
+                let pts: Vec<Vec3> = ids.iter().map(|&i| points[i as usize]).collect();
+                all.extend(mirrored(&pts, &pl));
+            }
+            Heights::new(pl, &all)
+        }),
         sensor,
         spec,
         gripper,
@@ -645,6 +653,9 @@ struct World<'a> {
     plane: Option<Plane>,
     band: f32,
     heights: Option<Heights>,
+    /// `heights` with each object also mirrored through the vertical axis of its top
+    /// ([`mirrored`]): for the grid test's unknown cells only.
+    completed: Option<Heights>,
     sensor: Vec3,
     spec: &'a graspmatch_core::GridSpec,
     gripper: &'a Gripper,
@@ -770,7 +781,7 @@ impl World<'_> {
                             pose,
                             self.plane.as_ref(),
                             self.band,
-                            self.heights.as_ref(),
+                            self.completed.as_ref(),
                         ) {
                             return Ok(None);
                         }
@@ -793,6 +804,33 @@ impl World<'_> {
         }
         Ok(())
     }
+}
+
+/// `pts` (one object) reflected through the vertical axis of its top (the mean of its
+/// points within 5 mm of its highest): the shape prior for the side a single view does not
+/// see. Spheres, boxes, cylinders and bottles are symmetric so; for others (a mug's handle)
+/// the reflection adds phantom parts, which only ever make the collision test stricter, and
+/// only in space that was not seen.
+pub fn mirrored(pts: &[Vec3], plane: &Plane) -> Vec<Vec3> {
+    let top = pts.iter().map(|&p| plane.distance(p)).fold(f32::NEG_INFINITY, f32::max);
+    let crown: Vec<Vec3> = pts
+        .iter()
+        .copied()
+        .filter(|&p| plane.distance(p) > top - 0.005)
+        .collect();
+    if crown.is_empty() {
+        return Vec::new();
+    }
+    let c = crown.iter().copied().sum::<Vec3>() / crown.len() as f32;
+    let n = plane.normal;
+    let cf = c - n * plane.distance(c);
+    pts.iter()
+        .map(|&p| {
+            let h = plane.distance(p);
+            let pf = p - n * h;
+            2.0 * cf - pf + n * h
+        })
+        .collect()
 }
 
 /// The highest observed point above each 3 mm square of the support plane: objects rest
@@ -971,5 +1009,23 @@ impl Body {
                 }
             }
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mirrored_points_reflect_through_the_axis_of_the_top_at_their_height() {
+        let plane = Plane {
+            normal: Vec3::Z,
+            offset: 0.01,
+        };
+        // The top at (0.1, 0.2); a point 3 cm off it on one side, 2 cm up.
+        let pts = [Vec3::new(0.1, 0.2, 0.05), Vec3::new(0.13, 0.2, 0.03)];
+        let m = mirrored(&pts, &plane);
+        assert!(m[0].distance(pts[0]) < 1e-6);
+        assert!(m[1].distance(Vec3::new(0.07, 0.2, 0.03)) < 1e-6, "{:?}", m[1]);
     }
 }
