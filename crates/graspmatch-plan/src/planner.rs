@@ -812,7 +812,10 @@ impl World<'_> {
 /// the reflection adds phantom parts, which only ever make the collision test stricter, and
 /// only in space that was not seen.
 pub fn mirrored(pts: &[Vec3], plane: &Plane) -> Vec<Vec3> {
-    let top = pts.iter().map(|&p| plane.distance(p)).fold(f32::NEG_INFINITY, f32::max);
+    let top = pts
+        .iter()
+        .map(|&p| plane.distance(p))
+        .fold(f32::NEG_INFINITY, f32::max);
     let crown: Vec<Vec3> = pts
         .iter()
         .copied()
@@ -1026,6 +1029,10 @@ mod tests {
         let pts = [Vec3::new(0.1, 0.2, 0.05), Vec3::new(0.13, 0.2, 0.03)];
         let m = mirrored(&pts, &plane);
         assert!(m[0].distance(pts[0]) < 1e-6);
-        assert!(m[1].distance(Vec3::new(0.07, 0.2, 0.03)) < 1e-6, "{:?}", m[1]);
+        assert!(
+            m[1].distance(Vec3::new(0.07, 0.2, 0.03)) < 1e-6,
+            "{:?}",
+            m[1]
+        );
     }
 }

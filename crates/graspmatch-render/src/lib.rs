@@ -18,6 +18,9 @@
 use graspmatch_core::{Cell, Gripper, TriGrid};
 use image::{Rgb, RgbImage};
 
+pub mod scene;
+pub use scene::{GraspFrame, SceneCamera, render_scene};
+
 /// What to draw and how large.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RenderOptions {

@@ -839,6 +839,10 @@ pub struct PlanArgs {
     /// When no grasp is found (exit status 3), still write a grasps file with no grasps.
     #[arg(long)]
     pub write_empty: bool,
+    /// A PNG of the scene from near the sensor with the returned grasps' open grippers
+    /// drawn on the observed points (the first green, the others orange).
+    #[arg(long, value_name = "PNG")]
+    pub scene_png: Option<PathBuf>,
     /// Where to write the grasps file (default: standard output).
     #[arg(long)]
     pub out: Option<PathBuf>,

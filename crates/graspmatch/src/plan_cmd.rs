@@ -108,6 +108,9 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
     for r in &result.refusals {
         eprintln!("graspmatch plan: {r}");
     }
+    if let Some(png) = &args.scene_png {
+        scene_png(&obs, &result.grasps, &gripper, png)?;
+    }
     let t = result.timings;
     eprintln!(
         "graspmatch plan: {} objects, {} candidates scored; segmentation {:.0} ms, sampling {:.0} ms, extraction {:.0} ms, matching {:.0} ms",
@@ -155,6 +158,47 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
         )?;
     }
     write_json_out(args.out.as_deref(), &file)
+}
+
+/// Draws the scene and `grasps` from near the sensor into `png`.
+fn scene_png(
+    obs: &graspmatch_sensor::Observations,
+    grasps: &[graspmatch_plan::PlannedGrasp],
+    gripper: &graspmatch_core::Gripper,
+    png: &std::path::Path,
+) -> anyhow::Result<()> {
+    use glam::Vec3;
+    use graspmatch_render::{GraspFrame, SceneCamera, render_scene};
+    let target =
+        grasps.iter().map(|g| g.pose.translation).sum::<Vec3>() / grasps.len().max(1) as f32;
+    let sensor = obs
+        .origins()
+        .next()
+        .unwrap_or(target + Vec3::new(0.5, -0.3, 0.5));
+    // From the sensor's side, closer in: the grasps fill the picture.
+    let eye = target + (sensor - target).normalize_or(Vec3::Z) * 0.4;
+    let points: Vec<[f32; 3]> = obs
+        .points()
+        .filter(|p| p.distance(target) < 0.35)
+        .map(|p| p.to_array())
+        .collect();
+    let frames: Vec<GraspFrame> = grasps
+        .iter()
+        .map(|g| GraspFrame {
+            origin: g.pose.translation.to_array(),
+            x: g.pose.transform_vector(Vec3::X).to_array(),
+            y: g.pose.transform_vector(Vec3::Y).to_array(),
+            z: g.pose.transform_vector(Vec3::Z).to_array(),
+        })
+        .collect();
+    let camera = SceneCamera {
+        eye: eye.to_array(),
+        target: target.to_array(),
+        fov_rad: 50f32.to_radians(),
+        size_px: 640,
+    };
+    write_png(&render_scene(&points, &frames, gripper, &camera), png)
+        .with_context(|| png.display().to_string())
 }
 
 fn explain(

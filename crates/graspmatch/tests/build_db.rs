@@ -724,7 +724,10 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
         }
     }
     let md = std::fs::read_to_string(out.join("plan.md")).expect("md");
-    assert!(md.contains("| single objects |") && md.contains("| clutter |"), "{md}");
+    assert!(
+        md.contains("| single objects |") && md.contains("| clutter |"),
+        "{md}"
+    );
     assert!(out.join("plan-topk.png").exists());
     // A mesh the database was built from is not a test object.
     let o = run(&objects.join("box.stl"));

@@ -549,7 +549,10 @@ fn plan_returns_grasps_that_evaluate_scores_the_same() {
     let o = run(&[]);
     assert_eq!(o.status.code(), Some(3));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("object 0") && err.contains("too wide"), "{err}");
+    assert!(
+        err.contains("object 0") && err.contains("too wide"),
+        "{err}"
+    );
     assert!(!none.exists());
     let o = run(&["--write-empty"]);
     assert_eq!(o.status.code(), Some(3));
