@@ -176,10 +176,14 @@ fn scene_png(
         .next()
         .unwrap_or(target + Vec3::new(0.5, -0.3, 0.5));
     // From the sensor's side, closer in: the grasps fill the picture.
-    let eye = target + (sensor - target).normalize_or(Vec3::Z) * 0.4;
+    let spread = grasps
+        .iter()
+        .map(|g| g.pose.translation.distance(target))
+        .fold(0.0f32, f32::max);
+    let eye = target + (sensor - target).normalize_or(Vec3::Z) * (0.35 + 2.0 * spread);
     let points: Vec<[f32; 3]> = obs
         .points()
-        .filter(|p| p.distance(target) < 0.35)
+        .filter(|p| p.distance(target) < 0.3 + 2.0 * spread)
         .map(|p| p.to_array())
         .collect();
     let frames: Vec<GraspFrame> = grasps
