@@ -216,3 +216,61 @@ pub fn refuse(
         tally,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shape(width: f32, height: f32) -> ObjectShape {
+        ObjectShape {
+            points: 100,
+            centre: [0.0; 3],
+            width_m: Some(width),
+            height_m: Some(height),
+        }
+    }
+
+    #[test]
+    fn the_reason_follows_the_size_then_the_scores() {
+        let g = Gripper::pr2();
+        let t = Tally::default();
+        let r = |s: ObjectShape, best| refuse(0, &s, &g, 0.003, t, best).reason;
+        assert!(matches!(r(shape(0.12, 0.12), None), Reason::TooWide { .. }));
+        // Wide but low (a plate) or narrow but tall (a bottle) is not too wide.
+        assert!(matches!(r(shape(0.2, 0.02), None), Reason::EveryPoseFails));
+        assert!(matches!(r(shape(0.05, 0.2), None), Reason::EveryPoseFails));
+        assert!(matches!(
+            r(shape(0.05, 0.004), None),
+            Reason::TooFlat { .. }
+        ));
+        assert!(matches!(
+            r(shape(0.05, 0.05), Some((0.1, 0.2))),
+            Reason::LowScore { .. }
+        ));
+        let text = refuse(2, &shape(0.05, 0.004), &g, 0.003, t, None).to_string();
+        assert!(
+            text.starts_with("object 2 (100 points") && text.contains("too flat"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn a_measured_shape_has_the_narrow_width_and_the_height() {
+        let plane = Plane {
+            normal: Vec3::Z,
+            offset: 0.0,
+        };
+        // A 10 × 4 cm footprint turned 30°, 3 cm high.
+        let (s, c) = 30f32.to_radians().sin_cos();
+        let mut pts = Vec::new();
+        for i in 0..=20 {
+            for j in 0..=8 {
+                let (u, v) = (-0.05 + 0.005 * i as f32, -0.02 + 0.005 * j as f32);
+                pts.push(Vec3::new(c * u - s * v, s * u + c * v, 0.03));
+            }
+        }
+        let m = ObjectShape::measure(&pts, Some(&plane));
+        assert!((m.width_m.expect("width") - 0.04).abs() < 1e-3, "{m:?}");
+        assert!((m.height_m.expect("height") - 0.03).abs() < 1e-6);
+    }
+}
