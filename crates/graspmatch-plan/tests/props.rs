@@ -12,9 +12,9 @@ proptest! {
     /// placing the gripper and measuring every corner.
     #[test]
     fn deepest_depth_puts_the_lowest_corner_at_the_clearance(
-        yaw in 0.0f32..6.28,
+        yaw in 0.0f32..std::f32::consts::TAU,
         tilt in 0.0f32..1.2,
-        roll in 0.0f32..6.28,
+        roll in 0.0f32..std::f32::consts::TAU,
         height in 0.0f32..0.1,
         clearance in 0.0f32..0.01,
     ) {
@@ -33,7 +33,7 @@ proptest! {
     /// search's 3° step.
     #[test]
     fn the_footprint_axis_is_a_rectangles_long_side(
-        angle in 0.0f32..3.14,
+        angle in 0.0f32..std::f32::consts::PI,
         long in 0.04f32..0.2,
         ratio in 0.2f32..0.8,
     ) {
