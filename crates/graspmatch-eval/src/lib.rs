@@ -5,6 +5,7 @@
 
 /// The database-free baseline scorer (in the core library, so that queries can use it).
 pub use graspmatch_core::baseline;
+pub mod crosscheck;
 pub mod experiments;
 pub mod generalisation;
 pub mod labels;

@@ -94,6 +94,15 @@ impl PhysicsObject {
         self.parts
     }
 
+    /// The vertices of each convex part, object frame, metres (to rebuild the same body in
+    /// another engine).
+    pub fn hull_points(&self) -> Vec<Vec<Vec3>> {
+        self.hulls
+            .iter()
+            .filter_map(|h| h.as_convex_polyhedron().map(|c| c.points().to_vec()))
+            .collect()
+    }
+
     /// Volume of the convex parts, cubic metres (at least the mesh's own).
     pub fn volume_m3(&self) -> f32 {
         self.volume_m3

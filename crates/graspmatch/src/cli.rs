@@ -507,6 +507,36 @@ pub enum ExperimentCommand {
     /// in physics on the true meshes; top-1 and top-5 held, scenes without a grasp, time
     /// per scene, per family.
     Plan(PlanExperimentArgs),
+    /// Grasps of test objects tried in the physics trial, written with the convex parts,
+    /// poses, masses and the trial's parameters, for `scripts/mujoco_crosscheck.py` to run
+    /// the same trials in MuJoCo.
+    PhysicsExport(PhysicsExportArgs),
+}
+
+/// Arguments of `experiment physics-export`.
+#[derive(Debug, Args)]
+pub struct PhysicsExportArgs {
+    /// Meshes (files or folders).
+    #[arg(long, required = true, num_args = 1..)]
+    pub objects: Vec<PathBuf>,
+    /// Factor from the meshes' units to metres.
+    #[arg(long, default_value_t = 1.0)]
+    pub scale: f32,
+    /// Grasps tried per object (three in four planner candidates, the rest perturbed).
+    #[arg(long, default_value_t = 8)]
+    pub per_object: usize,
+    /// Gripper preset or file.
+    #[arg(long, default_value = "pr2")]
+    pub gripper: String,
+    /// Seed of the views and grasps.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Physics trial parameters.
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    /// The JSON file to write.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// Arguments of `experiment plan`.

@@ -48,6 +48,7 @@ pub fn run(cmd: ExperimentCommand) -> anyhow::Result<()> {
         }
         ExperimentCommand::Generalisation(a) => generalisation(&a),
         ExperimentCommand::Plan(a) => plan_experiment(&a),
+        ExperimentCommand::PhysicsExport(a) => physics_export(&a),
         ExperimentCommand::DbSize(a) => db_size(&a),
         ExperimentCommand::Pruning(a) => pruning(&a),
         ExperimentCommand::Labels(a) => {
@@ -70,16 +71,17 @@ pub enum Held {
 }
 
 /// The meshes of `paths` as benchmark objects: checked by digest against `db`'s sources
-/// (`held` says which way), with their family (from the generated file name, else `ycb`)
-/// and density (from the folder's `objects.json`, if any).
+/// (`held` says which way; no check without a database), with their family (from the
+/// generated file name, else `ycb`) and density (from the folder's `objects.json`, if any).
 pub fn test_objects(
-    db: &Database,
+    db: Option<&Database>,
     paths: &[PathBuf],
     held: Held,
     scale: f32,
 ) -> anyhow::Result<Vec<graspmatch_eval::generalisation::TestObject>> {
     use graspmatch_eval::generalisation::TestObject;
-    let sources = &db.metadata().sources;
+    let sources: &[graspmatch_db::SourceMesh] = db.map_or(&[], |d| &d.metadata().sources);
+    let db_path = db.map_or_else(String::new, |d| d.path().display().to_string());
     let mut objects = Vec::new();
     let mut manifests: std::collections::HashMap<PathBuf, _> = Default::default();
     for f in crate::build_db::collect_meshes(paths)? {
@@ -91,16 +93,14 @@ pub fn test_objects(
         let bytes = std::fs::read(&f).with_context(|| f.display().to_string())?;
         let digest = format!("{:08x}", crc32fast::hash(&bytes));
         let index = sources.iter().position(|s| s.digest == digest);
-        match (held, index) {
-            (Held::MustBeNew, Some(_)) => bail!(
-                "{}: the database {} was built from this mesh: a test object must be new to it",
+        match (held, index, db.is_some()) {
+            (Held::MustBeNew, Some(_), _) => bail!(
+                "{}: the database {db_path} was built from this mesh: a test object must be new to it",
                 f.display(),
-                db.path().display()
             ),
-            (Held::MustBeHeld, None) => bail!(
-                "{}: not a mesh the database {} was built from (digest differs)",
+            (Held::MustBeHeld, None, true) => bail!(
+                "{}: not a mesh the database {db_path} was built from (digest differs)",
                 f.display(),
-                db.path().display()
             ),
             _ => {}
         }
@@ -138,7 +138,7 @@ pub fn benchmark_scenes(
     let matcher = crate::evaluate::open_matcher(db, &a.source, a.match_labels.set(), None)?;
     let physics = crate::physics_labels::load_params(&a.physics)?;
     let noise = crate::scan_cmd::noise_model(&a.noise)?;
-    let objects = test_objects(db, paths, held, a.scale)?;
+    let objects = test_objects(Some(db), paths, held, a.scale)?;
     let params = GeneralisationParams {
         views: a.views,
         planner: a.planner,
@@ -193,6 +193,36 @@ pub fn generalisation(a: &crate::cli::GeneralisationArgs) -> anyhow::Result<()> 
     Ok(())
 }
 
+/// `experiment physics-export`: grasps tried in the rapier trial, with the bodies, for a
+/// cross-check in another engine.
+pub fn physics_export(a: &crate::cli::PhysicsExportArgs) -> anyhow::Result<()> {
+    let gripper = crate::gripper_arg::load(&a.gripper)?;
+    let physics = crate::physics_labels::load_params(&a.physics)?;
+    let objects = test_objects(None, &a.objects, Held::MustBeNew, a.scale)?;
+    let bar = crate::progress::bar(objects.len() as u64, "objects");
+    let out = graspmatch_eval::crosscheck::crosscheck(
+        &objects,
+        &gripper,
+        &graspmatch_core::GridSpec::zhang2011(),
+        &physics,
+        a.per_object,
+        a.seed,
+        &|| bar.inc(1),
+    )?;
+    bar.finish_and_clear();
+    let json = serde_json::to_vec(&out)?;
+    graspmatch_geometry::atomic::write_atomic(&a.out, &json)
+        .with_context(|| a.out.display().to_string())?;
+    let held = out.grasps.iter().filter(|g| g.rapier == "held").count();
+    println!(
+        "wrote {} grasps of {} objects ({held} held in rapier) to {}",
+        out.grasps.len(),
+        out.objects.len(),
+        a.out.display()
+    );
+    Ok(())
+}
+
 /// `experiment plan`: the planning benchmark.
 pub fn plan_experiment(a: &crate::cli::PlanExperimentArgs) -> anyhow::Result<()> {
     use graspmatch_eval::planning::{PlanBenchParams, plan_benchmark, write_plan_report};
@@ -203,7 +233,7 @@ pub fn plan_experiment(a: &crate::cli::PlanExperimentArgs) -> anyhow::Result<()>
     if a.top == 0 || a.candidates == 0 {
         bail!("--top and --candidates must be at least 1");
     }
-    let objects = test_objects(&db, &a.objects, Held::MustBeNew, a.scale)?;
+    let objects = test_objects(Some(&db), &a.objects, Held::MustBeNew, a.scale)?;
     let plan_params = crate::plan_cmd::plan_params(&db, a.score, a.candidates, a.top)?;
     let params = PlanBenchParams {
         views: a.views,
