@@ -729,6 +729,46 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
         "{md}"
     );
     assert!(out.join("plan-topk.png").exists());
+    // The physics export for the MuJoCo cross-check: bodies and rapier's verdicts.
+    let export = out.join("crosscheck.json");
+    let o = graspmatch(&[
+        "experiment",
+        "physics-export",
+        "--objects",
+        s(&test),
+        "--per-object",
+        "3",
+        "--out",
+        s(&export),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let x: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&export).expect("export")).expect("json");
+    let bodies = x["objects"].as_array().expect("objects");
+    assert!(!bodies.is_empty());
+    for ob in bodies {
+        let hulls = ob["hulls"].as_array().expect("hulls");
+        assert!(
+            !hulls.is_empty()
+                && hulls
+                    .iter()
+                    .all(|h| h.as_array().is_some_and(|v| v.len() >= 4))
+        );
+        assert!(ob["mass_kg"].as_f64().is_some_and(|m| m > 0.0));
+    }
+    for g in x["grasps"].as_array().expect("grasps") {
+        let verdict = g["rapier"].as_str().expect("verdict");
+        assert!(
+            ["held", "missed", "dropped"].contains(&verdict),
+            "{verdict}"
+        );
+        assert!(
+            g["object"]
+                .as_u64()
+                .is_some_and(|o| (o as usize) < bodies.len())
+        );
+    }
+    assert!(x["trial"]["lift_m"].as_f64().is_some());
     // A mesh the database was built from is not a test object.
     let o = run(&objects.join("box.stl"));
     assert_eq!(o.status.code(), Some(2));
