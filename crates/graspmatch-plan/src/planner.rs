@@ -842,6 +842,8 @@ pub fn mirrored(pts: &[Vec3], plane: &Plane) -> Vec<Vec3> {
 /// above).
 struct Heights {
     plane: Plane,
+    /// The highest point's height above the plane: nothing above it is under a surface.
+    max_top: f32,
     u: Vec3,
     v: Vec3,
     top: std::collections::HashMap<
@@ -859,13 +861,16 @@ impl Heights {
         let mut top: std::collections::HashMap<_, f32, _> = Default::default();
         let mut h = Self {
             plane,
+            max_top: f32::NEG_INFINITY,
             u,
             v,
             top: Default::default(),
         };
         for &p in points {
+            let d = plane.distance(p);
             let e = top.entry(h.key(p)).or_insert(f32::NEG_INFINITY);
-            *e = e.max(plane.distance(p));
+            *e = e.max(d);
+            h.max_top = h.max_top.max(d);
         }
         h.top = top;
         h
@@ -989,9 +994,11 @@ impl Body {
                 Cell::Occupied => true,
                 Cell::Empty => false,
                 Cell::Unknown => {
-                    if heights
-                        .is_some_and(|h| h.under_surface(pose.transform_point(local), self.cell_m))
-                    {
+                    let h_local = height(local);
+                    if heights.is_some_and(|h| {
+                        h_local + self.cell_m < h.max_top
+                            && h.under_surface(pose.transform_point(local), self.cell_m)
+                    }) {
                         return true;
                     }
                     let (i, j, k) = (idx % n, (idx / n) % n, idx / (n * n));
