@@ -31,7 +31,7 @@ fi
 TEST=("$W/gen-test" "$W/ycb-test")
 $BIN experiment generalisation --db "$W/train.gmdb" --objects "${TEST[@]}" --out-dir "$OUT/default"
 $BIN experiment generalisation --db "$W/train.gmdb" --objects "${TEST[@]}" --object-counts 0 \
-  --preset zhang2011 --out-dir "$OUT/zhang2011"
+  --preset zhang2011 --out-dir "$OUT/zhang2011-2"
 # Calibration objects: the first two of each family the database holds, six YCB scans.
 for f in $(ls "$W"/gen1000/gen_000[0-2]*.stl | sort | head -26); do ln -sf "$PWD/$f" "$W/calib/"; done
 cp "$W/gen1000/objects.json" "$W/calib/"
@@ -43,7 +43,7 @@ for f in "$W"/calib/*.stl; do
 done
 $BIN db calibrate --db "$W/train.gmdb" --objects "$W/calib" --out "$W/train-cal.gmdb"
 $BIN experiment generalisation --db "$W/train-cal.gmdb" --objects "${TEST[@]}" --object-counts 0 \
-  --out-dir "$OUT/calibrated"
+  --out-dir "$OUT/calibrated-2"
 # Metric against physics labels, same objects (65 generated, the YCB training scans).
 for f in $(ls "$W"/gen1000/*.stl | sort | head -65); do ln -sf "$PWD/$f" "$W/gen65/"; done
 cp "$W/gen1000/objects.json" "$W/gen65/"
@@ -56,5 +56,5 @@ for labels in metric physics; do
 done
 $BIN db calibrate --db "$W/phys.gmdb" --match-labels physics --objects "$W/calib" --out "$W/phys-cal.gmdb"
 $BIN experiment generalisation --db "$W/phys-cal.gmdb" --match-labels physics --objects "${TEST[@]}" \
-  --object-counts 0 --out-dir "$OUT/phys-calibrated"
+  --object-counts 0 --out-dir "$OUT/phys-calibrated-2"
 find "$OUT" \( -name 'generalisation.json' -o -name '*.svg' \) -delete
