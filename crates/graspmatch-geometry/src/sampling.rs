@@ -63,27 +63,45 @@ pub fn gripper_pose(centre: Vec3, x: Vec3, y: Vec3) -> Pose {
     )
 }
 
-/// The deepest shift along approach `x` (closing axis `y`) from `centre` at which every
-/// corner of the gripper's fingers and palm stays above height `floor_z`, metres; infinite
-/// for an approach that does not go down.
-pub fn deepest_depth_above(centre: Vec3, x: Vec3, y: Vec3, gripper: &Gripper, floor_z: f32) -> f32 {
-    if x.z >= -1e-6 {
+/// The corners of the gripper's solid boxes (fingers, palm) in the gripper frame, metres.
+pub fn body_corners(gripper: &Gripper) -> Vec<Vec3> {
+    let b = gripper.boxes();
+    [b.fingers[0], b.fingers[1], b.palm]
+        .iter()
+        .flat_map(|b| {
+            (0..8).map(move |i| {
+                Vec3::new(
+                    if i & 1 == 0 { b.min[0] } else { b.max[0] },
+                    if i & 2 == 0 { b.min[1] } else { b.max[1] },
+                    if i & 4 == 0 { b.min[2] } else { b.max[2] },
+                )
+            })
+        })
+        .collect()
+}
+
+/// The deepest shift past `point` along approach `x` (closing axis `y`) at which every
+/// corner of `corners` (gripper frame) stays `clearance_m` above a plane with unit normal
+/// `up`, `point` being `height_m` above that plane, metres; infinite when the approach
+/// does not go towards the plane. The table-aware depth of the sampler and the planner.
+pub fn deepest_depth(
+    point_height_m: f32,
+    x: Vec3,
+    y: Vec3,
+    up: Vec3,
+    corners: &[Vec3],
+    clearance_m: f32,
+) -> f32 {
+    let down = -x.dot(up);
+    if down <= 1e-6 {
         return f32::INFINITY;
     }
     let z = x.cross(y);
-    let b = gripper.boxes();
-    let mut lowest = f32::INFINITY;
-    for bx in [b.fingers[0], b.fingers[1], b.palm] {
-        for i in 0..8 {
-            let c = Vec3::new(
-                if i & 1 == 0 { bx.min[0] } else { bx.max[0] },
-                if i & 2 == 0 { bx.min[1] } else { bx.max[1] },
-                if i & 4 == 0 { bx.min[2] } else { bx.max[2] },
-            );
-            lowest = lowest.min((x * c.x + y * c.y + z * c.z).z);
-        }
-    }
-    (centre.z + lowest - floor_z) / -x.z
+    let lowest = corners
+        .iter()
+        .map(|c| (x * c.x + y * c.y + z * c.z).dot(up))
+        .fold(f32::INFINITY, f32::min);
+    (point_height_m + lowest - clearance_m) / down
 }
 
 /// A unit vector within `angle` of unit `axis`, uniform over the cap.
@@ -120,6 +138,7 @@ pub fn antipodal(
     // Usually keep the first approach whose open gripper is free (as a planner would);
     // sometimes the first one at all, so colliding grasps are found too.
     let want_free = rng.random_bool(params.free_approach_share);
+    let corners = body_corners(gripper);
     let mut first = None;
     for _ in 0..params.approach_tries.max(1) {
         let phi: f32 = rng.random_range(0.0..std::f32::consts::TAU);
@@ -132,7 +151,7 @@ pub fn antipodal(
         // Table-aware depth, as the planner's: a grasp that would put a fingertip through
         // the table stops with its lowest corner just above it (how flat objects are held).
         if let Some(z) = scene.plane_z() {
-            let deepest = deepest_depth_above(centre, x, y, gripper, z + 0.003);
+            let deepest = deepest_depth(centre.z - z, x, y, Vec3::Z, &corners, 0.003);
             if deepest < depth && deepest >= -params.max_depth_offset_m - 0.02 {
                 depth = deepest;
             }

@@ -5,7 +5,6 @@
 //! width rather than never proposed).
 
 use glam::{Quat, Vec3};
-use graspmatch_core::Gripper;
 use graspmatch_geometry::Pose;
 use graspmatch_geometry::sampling::gripper_pose;
 use serde::{Deserialize, Serialize};
@@ -69,22 +68,7 @@ impl SearchParams {
     }
 }
 
-/// The corners of the gripper's solid boxes (fingers, palm) in the gripper frame.
-pub fn body_corners(gripper: &Gripper) -> Vec<Vec3> {
-    let b = gripper.boxes();
-    [b.fingers[0], b.fingers[1], b.palm]
-        .iter()
-        .flat_map(|b| {
-            (0..8).map(move |i| {
-                Vec3::new(
-                    if i & 1 == 0 { b.min[0] } else { b.max[0] },
-                    if i & 2 == 0 { b.min[1] } else { b.max[1] },
-                    if i & 4 == 0 { b.min[2] } else { b.max[2] },
-                )
-            })
-        })
-        .collect()
-}
+pub use graspmatch_geometry::sampling::body_corners;
 
 /// The deepest depth past `point` along approach `x` (closing axis `y`) at which every
 /// corner of `corners` stays `clearance_m` above `plane`, metres; infinite when the
@@ -97,16 +81,14 @@ pub fn deepest_depth(
     corners: &[Vec3],
     clearance_m: f32,
 ) -> f32 {
-    let down = -x.dot(plane.normal);
-    if down <= 1e-6 {
-        return f32::INFINITY;
-    }
-    let z = x.cross(y);
-    let lowest = corners
-        .iter()
-        .map(|c| (x * c.x + y * c.y + z * c.z).dot(plane.normal))
-        .fold(f32::INFINITY, f32::min);
-    (plane.distance(point) + lowest - clearance_m) / down
+    graspmatch_geometry::sampling::deepest_depth(
+        plane.distance(point),
+        x,
+        y,
+        plane.normal,
+        corners,
+        clearance_m,
+    )
 }
 
 /// Everything [`poses_at`] needs besides the point.
@@ -222,6 +204,7 @@ fn push_depths(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use graspmatch_core::Gripper;
 
     fn table() -> Plane {
         Plane {

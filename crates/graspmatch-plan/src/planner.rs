@@ -211,6 +211,8 @@ pub struct PointTest<'a> {
     pub plane: Option<&'a Plane>,
     /// The gripper.
     pub gripper: &'a Gripper,
+    /// Its solid corners ([`crate::approach::body_corners`]).
+    pub corners: &'a [Vec3],
     /// Points the closing region must hold.
     pub min_closing: usize,
     /// Least height of every gripper corner above the plane, metres.
@@ -228,6 +230,7 @@ pub fn rejected(t: &PointTest<'_>, pose: &Pose) -> Option<Reject> {
         index,
         plane,
         gripper,
+        corners,
         min_closing,
         clearance_m,
         pad_margin_m,
@@ -236,7 +239,7 @@ pub fn rejected(t: &PointTest<'_>, pose: &Pose) -> Option<Reject> {
     if let Some(pl) = plane {
         // A hair of slack: the table-aware depth puts the lowest corner exactly at the
         // clearance.
-        let below = crate::approach::body_corners(gripper)
+        let below = corners
             .iter()
             .any(|&c| pl.distance(pose.transform_point(c)) < clearance_m - 1e-4);
         if below {
@@ -701,6 +704,7 @@ impl World<'_> {
             index: &self.standing_index,
             plane: self.plane.as_ref(),
             gripper: self.gripper,
+            corners: &self.corners,
             min_closing: self.params.min_closing_points,
             clearance_m: search.table_clearance_m,
             pad_margin_m: self.params.pad_margin_m,
