@@ -132,10 +132,7 @@ pub fn crosscheck(
             .transformed(|v| stable.table_from_object.transform_point(v));
         let (lo, hi) = placed_mesh.bounds();
         let sim = SimScene::new(&[placed_mesh], Some(0.0))?;
-        let mut params = physics.object.clone();
-        if let Some(d) = object.density_kg_m3.filter(|d| d.is_finite() && *d > 0.0) {
-            params.density_kg_m3 = d;
-        }
+        let params = object.body_params(&physics.object);
         let body = PhysicsObject::new(&object.mesh, &params)
             .map_err(|e| ExperimentError::Other(format!("{}: {e}", object.name)))?;
         let placed = body

@@ -81,6 +81,20 @@ pub struct TestObject {
     pub density_kg_m3: Option<f32>,
 }
 
+impl TestObject {
+    /// `base` with this object's density where it is known (and positive).
+    pub fn body_params(
+        &self,
+        base: &graspmatch_physics::ObjectParams,
+    ) -> graspmatch_physics::ObjectParams {
+        let mut params = base.clone();
+        if let Some(d) = self.density_kg_m3.filter(|d| d.is_finite() && *d > 0.0) {
+            params.density_kg_m3 = d;
+        }
+        params
+    }
+}
+
 /// Parameters of the benchmark.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GeneralisationParams {
@@ -364,10 +378,7 @@ pub fn generalisation(
         let (lo, hi) = placed_mesh.bounds();
         let target = 0.5 * (lo + hi);
         let sim = SimScene::new(&[placed_mesh], Some(0.0))?;
-        let mut object_params = physics.object.clone();
-        if let Some(d) = object.density_kg_m3.filter(|d| d.is_finite() && *d > 0.0) {
-            object_params.density_kg_m3 = d;
-        }
+        let object_params = object.body_params(&physics.object);
         let physical = PhysicsObject::new(&object.mesh, &object_params)
             .and_then(|p| p.place(table_from_object))
             .map_err(|e| ExperimentError::Other(format!("{}: {e}", object.name)))?;

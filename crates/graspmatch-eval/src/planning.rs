@@ -164,10 +164,7 @@ fn place(
     let mesh = object
         .mesh
         .transformed(|v| world_from_object.transform_point(v));
-    let mut object_params = physics.object.clone();
-    if let Some(d) = object.density_kg_m3.filter(|d| d.is_finite() && *d > 0.0) {
-        object_params.density_kg_m3 = d;
-    }
+    let object_params = object.body_params(&physics.object);
     let physical = PhysicsObject::new(&object.mesh, &object_params)
         .and_then(|p| p.place(world_from_object))
         .map_err(|e| ExperimentError::Other(format!("{}: {e}", object.name)))?;
