@@ -552,13 +552,7 @@ pub fn candidates(
     // back. The price: a wide pot is refused though its rim could be pinched.
     let chosen: Vec<usize> = chosen
         .into_iter()
-        .filter(|&c| {
-            let margin = gripper.max_opening_m + params.too_wide_margin_m;
-            !matches!(
-                (shapes[c].width_m, shapes[c].height_m),
-                (Some(w), Some(h)) if w > margin && h > margin
-            )
-        })
+        .filter(|&c| !shapes[c].too_wide(gripper.max_opening_m + params.too_wide_margin_m))
         .collect();
     let first = pool(&chosen, &mut rng);
     world.search(

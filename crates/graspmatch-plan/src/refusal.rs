@@ -184,6 +184,14 @@ impl ObjectShape {
     }
 }
 
+impl ObjectShape {
+    /// Whether it is wider across the table and taller than `opening_m` (no side of it
+    /// fits between the fingers); false without a plane.
+    pub fn too_wide(&self, opening_m: f32) -> bool {
+        matches!((self.width_m, self.height_m), (Some(w), Some(h)) if w > opening_m && h > opening_m)
+    }
+}
+
 /// The refusal of cluster `cluster` of shape `shape` after `tally`; `best_score` is the
 /// best score of its candidates when it had some, all below the planner's least score.
 pub fn refuse(
@@ -196,7 +204,7 @@ pub fn refuse(
 ) -> Refusal {
     let opening = gripper.max_opening_m;
     let reason = match (shape.width_m, shape.height_m, best_score) {
-        (Some(w), Some(h), _) if w > opening && h > opening => Reason::TooWide {
+        (Some(w), Some(h), _) if shape.too_wide(opening) => Reason::TooWide {
             width_m: w,
             height_m: h,
             opening_m: opening,
