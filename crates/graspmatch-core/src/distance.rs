@@ -179,6 +179,47 @@ impl Kernel {
             Isa::Avx2 => unsafe { counts_avx2(q, e, mask, cost, bound) },
         }
     }
+    /// Mismatch totals (no mask, every cell counted once) between the query words `q` and
+    /// each entry of `entries`, consecutive blocks of `q.len()` words (one level of a
+    /// level-major database), written to `out` (one total per entry, replacing its content).
+    ///
+    /// # Panics
+    /// When `entries` is not a whole number of blocks; callers check shapes once, up front.
+    pub fn totals_each(&self, q: &[u64], entries: &[u64], out: &mut Vec<u32>) {
+        assert!(
+            !q.is_empty() && q.len().is_multiple_of(2),
+            "word slices hold two bitsets"
+        );
+        assert!(
+            entries.len().is_multiple_of(q.len()),
+            "entries are not whole blocks"
+        );
+        out.clear();
+        out.reserve(entries.len() / q.len());
+        match self.0 {
+            Isa::Portable => totals_impl(q, entries, out),
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as in `counts_bounded`: `Isa::Avx2` exists only on a CPU with AVX2 and
+            // POPCNT.
+            Isa::Avx2 => unsafe { totals_avx2(q, entries, out) },
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,popcnt")]
+fn totals_avx2(q: &[u64], entries: &[u64], out: &mut Vec<u32>) {
+    totals_impl(q, entries, out)
+}
+
+#[inline(always)]
+fn totals_impl(q: &[u64], entries: &[u64], out: &mut Vec<u32>) {
+    let w = q.len() / 2;
+    let (qo, qe) = q.split_at(w);
+    for e in entries.chunks_exact(q.len()) {
+        let (eo, ee) = e.split_at(w);
+        out.push(chunk_plain(qo, qe, eo, ee));
+    }
 }
 
 #[cfg(target_arch = "x86_64")]

@@ -181,22 +181,29 @@ impl TriGrid {
     /// axis x, which maps a parallel-jaw grasp onto itself with the fingers swapped; one
     /// flip alone is the mirror image of the grasp.
     pub fn flipped(&self, flip_y: bool, flip_z: bool) -> TriGrid {
+        // A flip of j and k keeps every row of n cells along x whole and only moves it, so
+        // rows are copied a word at a time rather than cell by cell.
         let n = self.n;
         let w = words_for(n);
         let mut out = TriGrid::unknown(n);
         for offset in [0, w] {
-            for (wi, &word) in self.words[offset..offset + w].iter().enumerate() {
-                let mut bits = word;
-                while bits != 0 {
-                    let idx = wi * 64 + bits.trailing_zeros() as usize;
-                    bits &= bits - 1;
-                    let i = idx % n;
-                    let j = (idx / n) % n;
-                    let k = idx / (n * n);
-                    let j = if flip_y { n - 1 - j } else { j };
-                    let k = if flip_z { n - 1 - k } else { k };
-                    let t = i + n * (j + n * k);
-                    out.words[offset + t / 64] |= 1 << (t % 64);
+            let src = &self.words[offset..offset + w];
+            let dst = &mut out.words[offset..offset + w];
+            for k in 0..n {
+                let tk = if flip_z { n - 1 - k } else { k };
+                for j in 0..n {
+                    let tj = if flip_y { n - 1 - j } else { j };
+                    let from = n * (j + n * k);
+                    let to = n * (tj + n * tk);
+                    let mut done = 0;
+                    while done < n {
+                        let len = (n - done).min(64);
+                        let bits = read_bits(src, from + done, len);
+                        if bits != 0 {
+                            or_bits(dst, to + done, len, bits);
+                        }
+                        done += len;
+                    }
                 }
             }
         }
@@ -261,4 +268,25 @@ pub(crate) fn check_words(n: usize, words: &[u64]) -> Result<(), CoreError> {
         }
     }
     Ok(())
+}
+
+/// The `len` (1 to 64) bits of `words` from bit `start` on, lowest first.
+#[inline]
+fn read_bits(words: &[u64], start: usize, len: usize) -> u64 {
+    let (wi, bi) = (start / 64, start % 64);
+    let mut v = words[wi] >> bi;
+    if bi != 0 && bi + len > 64 {
+        v |= words[wi + 1] << (64 - bi);
+    }
+    if len < 64 { v & ((1u64 << len) - 1) } else { v }
+}
+
+/// Sets in `words` the bits of `bits` (its lowest `len`, 1 to 64) from bit `start` on.
+#[inline]
+fn or_bits(words: &mut [u64], start: usize, len: usize, bits: u64) {
+    let (wi, bi) = (start / 64, start % 64);
+    words[wi] |= bits << bi;
+    if bi != 0 && bi + len > 64 {
+        words[wi + 1] |= bits >> (64 - bi);
+    }
 }

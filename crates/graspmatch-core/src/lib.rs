@@ -52,6 +52,7 @@ pub mod reference;
 pub mod score;
 pub mod spec;
 pub mod synth;
+mod topk;
 
 pub use baseline::{Baseline, hybrid_score};
 pub use calibration::{Calibration, Feature, Features};

@@ -15,7 +15,6 @@
 //! for any thread count and for any kernel.
 
 use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -27,6 +26,7 @@ use crate::error::CoreError;
 use crate::gripper::{Gripper, GripperMask};
 use crate::pyramid::Pyramid;
 use crate::score::graspable_score;
+use crate::topk::{Keyed, TopK};
 
 /// How a query is matched.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -117,42 +117,9 @@ impl Ord for Ranked {
     }
 }
 
-/// Keeps the `cap` smallest `(key, entry)` seen.
-struct TopK {
-    cap: usize,
-    heap: BinaryHeap<Ranked>,
-}
-
-impl TopK {
-    fn new(cap: usize) -> Self {
-        Self {
-            cap,
-            heap: BinaryHeap::with_capacity(cap + 1),
-        }
-    }
-
-    /// The key a newcomer must not exceed to get in, once full.
-    fn threshold(&self) -> f64 {
-        if self.heap.len() < self.cap {
-            f64::INFINITY
-        } else {
-            self.heap.peek().map_or(f64::INFINITY, |r| r.key)
-        }
-    }
-
-    fn offer(&mut self, item: Ranked) {
-        if self.heap.len() < self.cap {
-            self.heap.push(item);
-        } else if let Some(top) = self.heap.peek()
-            && item < *top
-        {
-            self.heap.pop();
-            self.heap.push(item);
-        }
-    }
-
-    fn into_sorted(self) -> Vec<Ranked> {
-        self.heap.into_sorted_vec()
+impl Keyed for Ranked {
+    fn key(&self) -> f64 {
+        self.key
     }
 }
 
@@ -413,22 +380,28 @@ impl<'a> Matcher<'a> {
             .collect();
         let qs: Vec<&Pyramid> = std::iter::once(q).chain(copies.iter()).collect();
         let levels = self.config.levels.len();
-        let mut cands: Vec<Candidate> = (0..qs.len() as u8)
-            .flat_map(|copy| {
-                (0..self.db.len() as u32)
+        let coarsest = levels - 1;
+        let mut cands = match self.prune_coarsest_by_count(&qs, excluded.clone()) {
+            Some(kept) => kept,
+            None => {
+                let all: Vec<Candidate> = (0..self.db.len() as u32)
                     .filter(|e| !excluded.contains(e))
-                    .map(move |entry| Candidate {
-                        entry,
-                        copy,
-                        running: 0.0,
+                    .flat_map(|entry| {
+                        (0..qs.len() as u8).map(move |copy| Candidate {
+                            entry,
+                            copy,
+                            running: 0.0,
+                        })
                     })
-            })
-            .collect();
-        for level in (0..levels).rev() {
-            cands = self.prune_level(&qs, level, &cands);
+                    .collect();
+                self.prune_level(&qs, coarsest, &all)
+            }
+        };
+        for level in (0..coarsest).rev() {
             if cands.is_empty() {
                 break;
             }
+            cands = self.prune_level(&qs, level, &cands);
         }
         if qs.len() > 1 {
             let mut seen = std::collections::HashSet::with_capacity(cands.len());
@@ -436,6 +409,121 @@ impl<'a> Matcher<'a> {
             cands.truncate(self.config.neighbours());
         }
         cands.iter().map(|c| (c.entry, c.running)).collect()
+    }
+
+    /// [`prune_level`](Self::prune_level) at the coarsest level over every `(entry, copy)`
+    /// pair, by counting: when that level's distance is a plain mismatch count (no gripper
+    /// weighting) and the ranking key grows strictly with it, the kept pairs are those of
+    /// the smallest counts, ties in `(entry, copy)` order, so a histogram of counts picks
+    /// them and a counting sort orders them, with no comparison sort and no heap: the same
+    /// pairs in the same order as `prune_level`. `None` when the level is weighted (the
+    /// caller then prunes it the general way).
+    fn prune_coarsest_by_count(
+        &self,
+        qs: &[&Pyramid],
+        excluded: std::ops::Range<u32>,
+    ) -> Option<Vec<Candidate>> {
+        let level = self.config.levels.len() - 1;
+        let params = &self.config.levels[level];
+        let w = params.weight;
+        let plain_count = self.mask_for(level).is_none() && self.costs[level] == LevelCost::UNIFORM;
+        let key_grows = match self.config.rank_by {
+            RankBy::LevelDistance => true,
+            RankBy::RunningDistance => w.is_normal(),
+        };
+        if !(plain_count && key_grows) {
+            return None;
+        }
+        let keep = if level == 0 {
+            params.keep * qs.len()
+        } else {
+            params.keep
+        };
+        let n = self.db.len();
+        let copies = qs.len();
+        let level_words = self.db.level_words(level);
+        // Totals of every pair, entry-major (entry * copies + copy).
+        let mut totals = vec![0u32; n * copies];
+        let mut one = Vec::with_capacity(n);
+        for (copy, q) in qs.iter().enumerate() {
+            self.kernel
+                .totals_each(q.level(level).words(), level_words, &mut one);
+            for (entry, &t) in one.iter().enumerate() {
+                totals[entry * copies + copy] = t;
+            }
+        }
+        // The same arithmetic as `prune_level` with a running distance of 0.
+        let admitted = |t: u32| {
+            let b = t as f64;
+            let running = 0.0 + w * b;
+            !match self.config.limit_applies_to {
+                LimitTarget::LevelDistance => b > params.limit,
+                LimitTarget::RunningDistance => running > params.limit,
+            }
+        };
+        let max_count = self.db.spec().levels()[level].pow(3);
+        let mut hist = vec![0usize; max_count + 1];
+        let pairs = |f: &mut dyn FnMut(usize, usize, u32)| {
+            for entry in 0..n {
+                if excluded.contains(&(entry as u32)) {
+                    continue;
+                }
+                for copy in 0..copies {
+                    let t = totals[entry * copies + copy];
+                    f(entry, copy, t);
+                }
+            }
+        };
+        pairs(&mut |_, _, t| {
+            if admitted(t) {
+                hist[(t as usize).min(max_count)] += 1;
+            }
+        });
+        // The largest count kept, and how many pairs of that count get in.
+        let mut taken = 0usize;
+        let mut last = None;
+        for (t, &h) in hist.iter().enumerate() {
+            if h == 0 {
+                continue;
+            }
+            last = Some((t, (keep - taken).min(h)));
+            taken += h.min(keep - taken);
+            if taken == keep {
+                break;
+            }
+        }
+        let Some((last_t, last_quota)) = last else {
+            return Some(Vec::new());
+        };
+        // Counting sort of the kept pairs: each count's pairs in traversal order.
+        let mut start = vec![0usize; last_t + 2];
+        for t in 0..=last_t {
+            let h = if t == last_t { last_quota } else { hist[t] };
+            start[t + 1] = start[t] + h;
+        }
+        let mut out = vec![
+            Candidate {
+                entry: 0,
+                copy: 0,
+                running: 0.0,
+            };
+            start[last_t + 1]
+        ];
+        let mut next = start.clone();
+        pairs(&mut |entry, copy, t| {
+            let t = t as usize;
+            // A full bucket is the last count's, past its quota: later in (entry, copy).
+            if t > last_t || !admitted(t as u32) || next[t] == start[t + 1] {
+                return;
+            }
+            out[next[t]] = Candidate {
+                entry: entry as u32,
+                copy: copy as u8,
+                running: 0.0 + w * t as f64,
+            };
+            next[t] += 1;
+        });
+        Some(out)
     }
 
     fn prune_level(&self, qs: &[&Pyramid], level: usize, cands: &[Candidate]) -> Vec<Candidate> {

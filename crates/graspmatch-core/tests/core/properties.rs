@@ -79,6 +79,25 @@ proptest! {
     }
 
     #[test]
+    fn batch_totals_equal_reference(level in 0usize..4, ka in kind(), sa: u64,
+        entries in prop::collection::vec((kind(), any::<u64>()), 0..12)) {
+        let (spec, _) = zhang();
+        let n = spec.levels()[level];
+        let q = grid(n, ka, sa);
+        let es: Vec<_> = entries.iter().map(|&(k, s)| grid(n, k, s)).collect();
+        let words: Vec<u64> = es.iter().flat_map(|g| g.words().iter().copied()).collect();
+        let want: Vec<u32> = es.iter().map(|e| {
+            let (i, o) = reference::mismatches(&q, e, None);
+            i + o
+        }).collect();
+        for k in [Kernel::detect(), Kernel::portable()] {
+            let mut got = vec![7];
+            k.totals_each(q.words(), &words, &mut got);
+            prop_assert_eq!(&got, &want);
+        }
+    }
+
+    #[test]
     fn bounded_kernel_is_exact(level in 0usize..4, ka in kind(), kb in kind(), sa: u64, sb: u64, frac in 0.0..1.5f64) {
         let (spec, mask) = zhang();
         let n = spec.levels()[level];
@@ -166,8 +185,16 @@ proptest! {
         limits in [0.0..800.0f64, 0.0..200.0f64, 0.0..100.0f64, 0.0..40.0f64],
         running: bool, rank_level: bool,
         sharp in prop::option::of(0.05..50.0f64),
+        coarsest in 0u8..3,
     ) {
         let mut config = small_config(keeps, limits, running, rank_level);
+        // The coarsest level as the presets have it (a plain count, pruned by counting), or
+        // gripper-weighted, or weightless (both pruned the general way).
+        match coarsest {
+            1 => config.levels[3].gripper_weighted = true,
+            2 => config.levels[3].weight = 0.0,
+            _ => {}
+        }
         if let Some(scale) = sharp {
             config.neighbour_weight = graspmatch_core::NeighbourWeight::Exponential { scale };
         }
@@ -212,7 +239,7 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
     #[test]
-    fn flips_equal_the_cellwise_reference(n in 1usize..20, k in kind(), seed: u64, fy: bool, fz: bool) {
+    fn flips_equal_the_cellwise_reference(n in 1usize..70, k in kind(), seed: u64, fy: bool, fz: bool) {
         let g = grid(n, k, seed);
         let want = TriGrid::from_fn(n, |i, j, kk| {
             g.get(i, if fy { n - 1 - j } else { j }, if fz { n - 1 - kk } else { kk })
