@@ -1,11 +1,15 @@
 //! Grid databases: the precomputed pyramids of labelled grasps that queries match against.
 //!
 //! Storage is level-major: for each level one contiguous slice holding every entry's
-//! `[occupied | empty]` words back to back, so that a level is scanned with no indirection
-//! and a memory-mapped file can be viewed without copying ([`DatabaseView::new`]).
+//! words back to back, so that a level is scanned with no indirection and a memory-mapped
+//! file can be viewed without copying ([`DatabaseView::new`]). A grid's words are either
+//! `[occupied | empty]` ([`Encoding::Tri`]) or, when every cell of every grid is known (the
+//! perfect-information grids of a built database), the occupied bits alone
+//! ([`Encoding::Perfect`]): half the memory and half the bytes matching reads.
 
+use crate::distance::{Encoding, EntryWords};
 use crate::error::CoreError;
-use crate::grid::{TriGrid, words_for};
+use crate::grid::{TriGrid, fill_bits, words_for};
 use crate::pyramid::Pyramid;
 use crate::spec::GridSpec;
 
@@ -13,17 +17,29 @@ use crate::spec::GridSpec;
 #[derive(Debug, Clone)]
 pub struct DatabaseView<'a> {
     spec: GridSpec,
+    encoding: Encoding,
     levels: Vec<&'a [u64]>,
     labels: &'a [f32],
 }
 
 impl<'a> DatabaseView<'a> {
     /// A view of `labels.len()` entries whose level `j` words are `levels[j]`
-    /// (`2 * words_for(n_j)` words an entry, entry-major).
+    /// (`2 * words_for(n_j)` words an entry, entry-major: [`Encoding::Tri`]).
     ///
     /// Only sizes are checked here; bit-level integrity is the file layer's job (checksums).
     pub fn new(
         spec: GridSpec,
+        levels: Vec<&'a [u64]>,
+        labels: &'a [f32],
+    ) -> Result<Self, CoreError> {
+        Self::with_encoding(spec, Encoding::Tri, levels, labels)
+    }
+
+    /// A view whose grids are stored in `encoding` (`encoding.words_per_grid(n_j)` words an
+    /// entry at level `j`).
+    pub fn with_encoding(
+        spec: GridSpec,
+        encoding: Encoding,
         levels: Vec<&'a [u64]>,
         labels: &'a [f32],
     ) -> Result<Self, CoreError> {
@@ -35,7 +51,7 @@ impl<'a> DatabaseView<'a> {
             )));
         }
         for (j, words) in levels.iter().enumerate() {
-            let want = labels.len() * 2 * words_for(spec.levels()[j]);
+            let want = labels.len() * encoding.words_per_grid(spec.levels()[j]);
             if words.len() != want {
                 return Err(CoreError::ShapeMismatch(format!(
                     "level {} of the database has {} words, {} entries need {want}",
@@ -50,9 +66,15 @@ impl<'a> DatabaseView<'a> {
         }
         Ok(Self {
             spec,
+            encoding,
             levels,
             labels,
         })
+    }
+
+    /// How the grids are stored.
+    pub fn encoding(&self) -> Encoding {
+        self.encoding
     }
 
     /// The grid spec of every entry.
@@ -72,9 +94,17 @@ impl<'a> DatabaseView<'a> {
 
     /// Words of entry `entry` at level `level`.
     #[inline]
-    pub fn entry_words(&self, level: usize, entry: usize) -> &'a [u64] {
-        let stride = 2 * words_for(self.spec.levels()[level]);
-        &self.levels[level][entry * stride..(entry + 1) * stride]
+    pub fn entry_words(&self, level: usize, entry: usize) -> EntryWords<'a> {
+        let stride = self.encoding.words_per_grid(self.spec.levels()[level]);
+        EntryWords {
+            encoding: self.encoding,
+            words: &self.levels[level][entry * stride..(entry + 1) * stride],
+        }
+    }
+
+    /// The grid of entry `entry` at level `level` (a copy), its bit invariants checked.
+    pub fn grid(&self, level: usize, entry: usize) -> Result<TriGrid, CoreError> {
+        decode(self.spec.levels()[level], self.entry_words(level, entry))
     }
 
     /// Success probability of entry `entry` (1 = good grasp, 0 = bad).
@@ -88,9 +118,12 @@ impl<'a> DatabaseView<'a> {
         self.labels
     }
 
-    /// The whole word slice of level `level`.
-    pub fn level_words(&self, level: usize) -> &'a [u64] {
-        self.levels[level]
+    /// The whole word slice of level `level`, in the view's encoding.
+    pub fn level_words(&self, level: usize) -> EntryWords<'a> {
+        EntryWords {
+            encoding: self.encoding,
+            words: self.levels[level],
+        }
     }
 
     /// Bytes of grid data per entry, all levels.
@@ -98,25 +131,47 @@ impl<'a> DatabaseView<'a> {
         self.spec
             .levels()
             .iter()
-            .map(|&n| 2 * words_for(n) * 8)
+            .map(|&n| self.encoding.words_per_grid(n) * 8)
             .sum()
     }
 
     /// Entry `entry` as a pyramid (a copy), e.g. to render or to re-match it.
     pub fn pyramid(&self, entry: usize) -> Result<Pyramid, CoreError> {
         let levels = (0..self.spec.level_count())
-            .map(|l| {
-                TriGrid::from_words(self.spec.levels()[l], self.entry_words(l, entry).to_vec())
-            })
+            .map(|l| self.grid(l, entry))
             .collect::<Result<Vec<_>, _>>()?;
         Pyramid::from_levels(&self.spec, levels)
     }
 }
 
+/// The grid of `n`³ cells that `e` encodes, checked.
+fn decode(n: usize, e: EntryWords<'_>) -> Result<TriGrid, CoreError> {
+    match e.encoding {
+        Encoding::Tri => TriGrid::from_words(n, e.words.to_vec()),
+        Encoding::Perfect => {
+            let mut valid = vec![0u64; e.words.len()];
+            fill_bits(&mut valid, n * n * n);
+            let mut words = e.words.to_vec();
+            words.extend(e.words.iter().zip(&valid).map(|(o, v)| !o & v));
+            // A set padding bit shows as a cell both occupied and empty: refused here.
+            TriGrid::from_words(n, words)
+        }
+    }
+}
+
+/// True when no cell of `g` is unknown.
+fn fully_known(g: &TriGrid) -> bool {
+    g.count_unknown() == 0
+}
+
 /// An owned, growable database, laid out as [`DatabaseView`] expects.
+///
+/// Grids are kept in [`Encoding::Perfect`] while every grid pushed is fully known, and
+/// switch to [`Encoding::Tri`] (once, for all entries) when one with an unknown cell comes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GridDatabase {
     spec: GridSpec,
+    encoding: Encoding,
     levels: Vec<Vec<u64>>,
     labels: Vec<f32>,
 }
@@ -127,8 +182,18 @@ impl GridDatabase {
         let levels = vec![Vec::new(); spec.level_count()];
         Self {
             spec,
+            encoding: Encoding::Perfect,
             levels,
             labels: Vec::new(),
+        }
+    }
+
+    /// A database whose grids stay in [`Encoding::Tri`] whatever is pushed (to compare
+    /// the encodings, or to build a file older readers open).
+    pub fn new_tri(spec: GridSpec) -> Self {
+        Self {
+            encoding: Encoding::Tri,
+            ..Self::new(spec)
         }
     }
 
@@ -142,11 +207,34 @@ impl GridDatabase {
                 "pyramid does not match the database's grid spec".into(),
             ));
         }
+        if self.encoding == Encoding::Perfect && !pyramid.levels().iter().all(fully_known) {
+            self.reencode_as_tri();
+        }
         for (dst, g) in self.levels.iter_mut().zip(pyramid.levels()) {
-            dst.extend_from_slice(g.words());
+            match self.encoding {
+                Encoding::Tri => dst.extend_from_slice(g.words()),
+                Encoding::Perfect => dst.extend_from_slice(g.occupied_words()),
+            }
         }
         self.labels.push(label);
         Ok(())
+    }
+
+    /// Re-encodes every entry as `[occupied | empty]`.
+    fn reencode_as_tri(&mut self) {
+        for (level, words) in self.levels.iter_mut().enumerate() {
+            let n = self.spec.levels()[level];
+            let w = words_for(n);
+            let mut valid = vec![0u64; w];
+            fill_bits(&mut valid, n * n * n);
+            let mut out = Vec::with_capacity(2 * words.len());
+            for occ in words.chunks_exact(w) {
+                out.extend_from_slice(occ);
+                out.extend(occ.iter().zip(&valid).map(|(o, v)| !o & v));
+            }
+            *words = out;
+        }
+        self.encoding = Encoding::Tri;
     }
 
     /// Number of entries.
@@ -164,12 +252,17 @@ impl GridDatabase {
         &self.spec
     }
 
+    /// How the grids are stored.
+    pub fn encoding(&self) -> Encoding {
+        self.encoding
+    }
+
     /// The labels.
     pub fn labels(&self) -> &[f32] {
         &self.labels
     }
 
-    /// The words of level `level`, all entries.
+    /// The words of level `level`, all entries, in [`encoding`](Self::encoding).
     pub fn level_words(&self, level: usize) -> &[u64] {
         &self.levels[level]
     }
@@ -178,6 +271,7 @@ impl GridDatabase {
     pub fn view(&self) -> DatabaseView<'_> {
         DatabaseView {
             spec: self.spec.clone(),
+            encoding: self.encoding,
             levels: self.levels.iter().map(Vec::as_slice).collect(),
             labels: &self.labels,
         }

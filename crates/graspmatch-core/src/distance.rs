@@ -6,6 +6,12 @@
 //! `(q_occ & e_emp) | (q_emp & e_occ)`, and `b` is a population count, split by the gripper
 //! mask into cells inside and outside the gripper volume.
 //!
+//! A database grid with perfect information has no unknown cell, so its empty bits are the
+//! complement of its occupied bits and it can be stored as the occupied bits alone
+//! ([`Encoding::Perfect`]): the mismatches are then `(q_occ & !e_occ) | (q_emp & e_occ)`,
+//! the same count from half the bytes. Matching is bound by memory reads, so this halves
+//! its cost.
+//!
 //! The kernels are compiled twice on x86-64: once for the baseline target and once with
 //! AVX2 + POPCNT, chosen at run time ([`Kernel::detect`]), so the binary runs on any x86-64
 //! CPU and uses the wide path where the CPU has it.
@@ -99,6 +105,49 @@ impl WordMask {
     }
 }
 
+/// How a database level stores its grids.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Encoding {
+    /// `[occupied | empty]`, `2 × ceil(n³/64)` words a grid, as a [`crate::TriGrid`]
+    /// stores them: unknown cells allowed.
+    #[default]
+    Tri,
+    /// Occupied bits only, `ceil(n³/64)` words a grid: every cell is known, a cell that is
+    /// not occupied is empty (the database grids of perfect information).
+    Perfect,
+}
+
+impl Encoding {
+    /// Words one grid of `n`³ cells takes in this encoding.
+    pub fn words_per_grid(self, n: usize) -> usize {
+        let w = crate::grid::words_for(n);
+        match self {
+            Encoding::Tri => 2 * w,
+            Encoding::Perfect => w,
+        }
+    }
+}
+
+/// The words of database grids in one [`Encoding`]: one grid's, or (for
+/// [`Kernel::totals_each`]) a run of grids back to back.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EntryWords<'a> {
+    /// How `words` encode the cells.
+    pub encoding: Encoding,
+    /// The words.
+    pub words: &'a [u64],
+}
+
+impl<'a> From<&'a [u64]> for EntryWords<'a> {
+    /// Words in the [`Encoding::Tri`] layout of a [`crate::TriGrid`].
+    fn from(words: &'a [u64]) -> Self {
+        EntryWords {
+            encoding: Encoding::Tri,
+            words,
+        }
+    }
+}
+
 /// A distance kernel, chosen for the running CPU.
 ///
 /// The value can only be made by [`Kernel::detect`] or [`Kernel::portable`], so the wide
@@ -150,7 +199,12 @@ impl Kernel {
     ///
     /// # Panics
     /// When the lengths disagree; callers check shapes once, up front.
-    pub fn counts(&self, q: &[u64], e: &[u64], mask: Option<&WordMask>) -> MismatchCounts {
+    pub fn counts<'e>(
+        &self,
+        q: &[u64],
+        e: impl Into<EntryWords<'e>>,
+        mask: Option<&WordMask>,
+    ) -> MismatchCounts {
         self.counts_bounded(q, e, mask, LevelCost::UNIFORM, f64::INFINITY)
             .unwrap_or_default()
     }
@@ -158,93 +212,123 @@ impl Kernel {
     /// Like [`counts`](Self::counts), but gives up and returns `None` as soon as the
     /// partial distance `cost.distance(partial)` exceeds `bound`; mismatches only grow, so
     /// the full distance would exceed it too.
-    pub fn counts_bounded(
+    pub fn counts_bounded<'e>(
         &self,
         q: &[u64],
-        e: &[u64],
+        e: impl Into<EntryWords<'e>>,
         mask: Option<&WordMask>,
         cost: LevelCost,
         bound: f64,
     ) -> Option<MismatchCounts> {
-        assert_eq!(q.len(), e.len(), "query and entry word counts differ");
+        let e = e.into();
         assert!(q.len().is_multiple_of(2), "word slices hold two bitsets");
+        let half = q.len() / 2;
+        let want = match e.encoding {
+            Encoding::Tri => q.len(),
+            Encoding::Perfect => half,
+        };
+        assert_eq!(e.words.len(), want, "query and entry word counts differ");
         if let Some(m) = mask {
-            assert_eq!(m.bits.len() * 2, q.len(), "mask has the wrong word count");
+            assert_eq!(m.bits.len(), half, "mask has the wrong word count");
         }
-        match self.0 {
-            Isa::Portable => counts_impl(q, e, mask, cost, bound),
+        let (eo, ee) = match e.encoding {
+            Encoding::Tri => e.words.split_at(half),
+            Encoding::Perfect => (e.words, e.words),
+        };
+        let perfect = e.encoding == Encoding::Perfect;
+        match (self.0, perfect) {
+            (Isa::Portable, false) => counts_impl::<false>(q, eo, ee, mask, cost, bound),
+            (Isa::Portable, true) => counts_impl::<true>(q, eo, ee, mask, cost, bound),
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `Isa::Avx2` is only constructed by `detect` after checking that the
             // CPU supports AVX2 and POPCNT.
-            Isa::Avx2 => unsafe { counts_avx2(q, e, mask, cost, bound) },
+            (Isa::Avx2, false) => unsafe { counts_avx2::<false>(q, eo, ee, mask, cost, bound) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            (Isa::Avx2, true) => unsafe { counts_avx2::<true>(q, eo, ee, mask, cost, bound) },
         }
     }
+
     /// Mismatch totals (no mask, every cell counted once) between the query words `q` and
     /// each entry of `entries`, consecutive blocks of `q.len()` words (one level of a
     /// level-major database), written to `out` (one total per entry, replacing its content).
     ///
     /// # Panics
     /// When `entries` is not a whole number of blocks; callers check shapes once, up front.
-    pub fn totals_each(&self, q: &[u64], entries: &[u64], out: &mut Vec<u32>) {
+    pub fn totals_each(&self, q: &[u64], entries: EntryWords<'_>, out: &mut Vec<u32>) {
         assert!(
             !q.is_empty() && q.len().is_multiple_of(2),
             "word slices hold two bitsets"
         );
+        let stride = match entries.encoding {
+            Encoding::Tri => q.len(),
+            Encoding::Perfect => q.len() / 2,
+        };
         assert!(
-            entries.len().is_multiple_of(q.len()),
+            entries.words.len().is_multiple_of(stride),
             "entries are not whole blocks"
         );
         out.clear();
-        out.reserve(entries.len() / q.len());
-        match self.0 {
-            Isa::Portable => totals_impl(q, entries, out),
+        out.reserve(entries.words.len() / stride);
+        let perfect = entries.encoding == Encoding::Perfect;
+        let e = entries.words;
+        match (self.0, perfect) {
+            (Isa::Portable, false) => totals_impl::<false>(q, e, out),
+            (Isa::Portable, true) => totals_impl::<true>(q, e, out),
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as in `counts_bounded`: `Isa::Avx2` exists only on a CPU with AVX2 and
             // POPCNT.
-            Isa::Avx2 => unsafe { totals_avx2(q, entries, out) },
+            (Isa::Avx2, false) => unsafe { totals_avx2::<false>(q, e, out) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            (Isa::Avx2, true) => unsafe { totals_avx2::<true>(q, e, out) },
         }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,popcnt")]
-fn totals_avx2(q: &[u64], entries: &[u64], out: &mut Vec<u32>) {
-    totals_impl(q, entries, out)
+fn totals_avx2<const PERFECT: bool>(q: &[u64], entries: &[u64], out: &mut Vec<u32>) {
+    totals_impl::<PERFECT>(q, entries, out)
 }
 
 #[inline(always)]
-fn totals_impl(q: &[u64], entries: &[u64], out: &mut Vec<u32>) {
+fn totals_impl<const PERFECT: bool>(q: &[u64], entries: &[u64], out: &mut Vec<u32>) {
     let w = q.len() / 2;
     let (qo, qe) = q.split_at(w);
-    for e in entries.chunks_exact(q.len()) {
-        let (eo, ee) = e.split_at(w);
-        out.push(chunk_plain(qo, qe, eo, ee));
+    let stride = if PERFECT { w } else { 2 * w };
+    for e in entries.chunks_exact(stride) {
+        let (eo, ee) = if PERFECT { (e, e) } else { e.split_at(w) };
+        out.push(chunk_plain::<PERFECT>(qo, qe, eo, ee));
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,popcnt")]
-fn counts_avx2(
+fn counts_avx2<const PERFECT: bool>(
     q: &[u64],
-    e: &[u64],
+    eo: &[u64],
+    ee: &[u64],
     mask: Option<&WordMask>,
     cost: LevelCost,
     bound: f64,
 ) -> Option<MismatchCounts> {
-    counts_impl(q, e, mask, cost, bound)
+    counts_impl::<PERFECT>(q, eo, ee, mask, cost, bound)
 }
 
+/// The counting loop. `eo`, `ee` are the entry's occupied and empty words; with `PERFECT`
+/// both are the occupied words and the empty ones are their complement.
 #[inline(always)]
-fn counts_impl(
+fn counts_impl<const PERFECT: bool>(
     q: &[u64],
-    e: &[u64],
+    eo: &[u64],
+    ee: &[u64],
     mask: Option<&WordMask>,
     cost: LevelCost,
     bound: f64,
 ) -> Option<MismatchCounts> {
     let w = q.len() / 2;
     let (qo, qe) = q.split_at(w);
-    let (eo, ee) = e.split_at(w);
     let mut total = 0u32;
     let mut inside = 0u32;
     let check = |total: u32, inside: u32, end: usize| {
@@ -265,11 +349,11 @@ fn counts_impl(
                     &ee[r.clone()],
                 );
                 if s.masked {
-                    let (t, i) = chunk_masked(a, b, c, d, &m.bits[r]);
+                    let (t, i) = chunk_masked::<PERFECT>(a, b, c, d, &m.bits[r]);
                     total += t;
                     inside += i;
                 } else {
-                    total += chunk_plain(a, b, c, d);
+                    total += chunk_plain::<PERFECT>(a, b, c, d);
                 }
                 if check(total, inside, s.end) {
                     return None;
@@ -281,7 +365,8 @@ fn counts_impl(
             while start < w {
                 let end = (start + CHUNK).min(w);
                 let r = start..end;
-                total += chunk_plain(&qo[r.clone()], &qe[r.clone()], &eo[r.clone()], &ee[r]);
+                total +=
+                    chunk_plain::<PERFECT>(&qo[r.clone()], &qe[r.clone()], &eo[r.clone()], &ee[r]);
                 start = end;
                 if check(total, inside, end) {
                     return None;
@@ -296,21 +381,36 @@ fn counts_impl(
     (cost.distance(c) <= bound).then_some(c)
 }
 
+/// The mismatch word of 64 cells: query occupied and entry empty, or query empty and
+/// entry occupied. Padding bits are zero in the query, so the complement's padding never
+/// counts.
 #[inline(always)]
-fn chunk_plain(qo: &[u64], qe: &[u64], eo: &[u64], ee: &[u64]) -> u32 {
+fn mismatch<const PERFECT: bool>(qo: u64, qe: u64, eo: u64, ee: u64) -> u64 {
+    let e_emp = if PERFECT { !eo } else { ee };
+    (qo & e_emp) | (qe & eo)
+}
+
+#[inline(always)]
+fn chunk_plain<const PERFECT: bool>(qo: &[u64], qe: &[u64], eo: &[u64], ee: &[u64]) -> u32 {
     // u64 lanes accumulate without the narrowing shuffles a u32 sum costs in vector code.
     let mut t = 0u64;
     for (((a, b), c), d) in qo.iter().zip(qe).zip(eo).zip(ee) {
-        t += ((a & d) | (b & c)).count_ones() as u64;
+        t += mismatch::<PERFECT>(*a, *b, *c, *d).count_ones() as u64;
     }
     t as u32
 }
 
 #[inline(always)]
-fn chunk_masked(qo: &[u64], qe: &[u64], eo: &[u64], ee: &[u64], m: &[u64]) -> (u32, u32) {
+fn chunk_masked<const PERFECT: bool>(
+    qo: &[u64],
+    qe: &[u64],
+    eo: &[u64],
+    ee: &[u64],
+    m: &[u64],
+) -> (u32, u32) {
     let (mut t, mut i) = (0u64, 0u64);
     for ((((a, b), c), d), k) in qo.iter().zip(qe).zip(eo).zip(ee).zip(m) {
-        let x = (a & d) | (b & c);
+        let x = mismatch::<PERFECT>(*a, *b, *c, *d);
         t += x.count_ones() as u64;
         i += (x & k).count_ones() as u64;
     }

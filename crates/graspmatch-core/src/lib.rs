@@ -59,7 +59,7 @@ pub use calibration::{Calibration, Feature, Features};
 pub use cell::Cell;
 pub use config::{DEFAULT_PRESET, LevelParams, LimitTarget, MatchConfig, RankBy, Symmetry};
 pub use database::{DatabaseView, GridDatabase};
-pub use distance::{Kernel, LevelCost, MismatchCounts, WordMask};
+pub use distance::{Encoding, EntryWords, Kernel, LevelCost, MismatchCounts, WordMask};
 pub use error::CoreError;
 pub use grid::{TriGrid, words_for};
 pub use gripper::{Aabb, Gripper, GripperBoxes, GripperMask};

@@ -539,7 +539,10 @@ impl<'a> Matcher<'a> {
             params.keep
         };
         let mut top = TopK::new(keep);
-        for &c in cands {
+        for (i, &c) in cands.iter().enumerate() {
+            if let Some(next) = cands.get(i + PREFETCH_AHEAD) {
+                prefetch(self.db.entry_words(level, next.entry as usize).words);
+            }
             let qw = qs[c.copy as usize].level(level).words();
             // The largest level distance b that can still keep this candidate.
             let by_limit = match self.config.limit_applies_to {
@@ -637,6 +640,29 @@ impl<'a> Matcher<'a> {
         );
         self.costs[level].distance(counts)
     }
+}
+
+/// How many candidates ahead of the one being counted the next entry's words are
+/// requested from memory.
+const PREFETCH_AHEAD: usize = 4;
+
+/// Asks the CPU to start loading the first cache lines of `words`: candidates are visited
+/// best-first, in no memory order, so each entry's block would otherwise start with a
+/// cache miss that no hardware prefetcher predicts. A hint only: no effect on results.
+#[inline(always)]
+fn prefetch(words: &[u64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        // 16 lines (1 KiB): enough for the hardware prefetcher to take over the stream.
+        for line in words.chunks(8).take(16) {
+            // SAFETY: SSE is part of the x86-64 baseline, and a prefetch never faults or
+            // writes, whatever the address; this one is inside a live slice anyway.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(line.as_ptr().cast()) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = words;
 }
 
 /// The largest `b` with `running + w * b <= limit`.

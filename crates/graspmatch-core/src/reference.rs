@@ -78,11 +78,7 @@ pub fn downsample(spec: &GridSpec, fine: &TriGrid, level: usize) -> TriGrid {
 }
 
 fn entry_grid(db: &DatabaseView<'_>, level: usize, entry: usize) -> TriGrid {
-    TriGrid::from_words(
-        db.spec().levels()[level],
-        db.entry_words(level, entry).to_vec(),
-    )
-    .expect("valid entry")
+    db.grid(level, entry).expect("valid entry")
 }
 
 /// Total distance, summed coarse to fine.

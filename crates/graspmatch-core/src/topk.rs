@@ -4,8 +4,8 @@
 //! A binary heap pays `log k` comparisons on every offer that gets in; with the keep counts
 //! of the matching presets (thousands) and tens of thousands of offers a query, that was a
 //! third of the matching time. [`TopK`] instead appends to a buffer and, when the buffer
-//! holds `2k`, cuts it back to the `k` smallest with a linear-time selection: amortised O(1)
-//! an offer. The threshold it reports is the `k`-th smallest key at the last cut, never
+//! holds `k` (the first time) or `k + k/4`, cuts it back to the `k` smallest with a
+//! linear-time selection: amortised O(1) an offer. The threshold it reports is the `k`-th smallest key at the last cut, never
 //! below the true `k`-th smallest so far, so a caller that stops work on anything above it
 //! never stops an item that belongs in the result.
 
@@ -28,7 +28,7 @@ impl<T: Keyed> TopK<T> {
         let cap = cap.max(1);
         Self {
             cap,
-            buf: Vec::with_capacity(2 * cap.min(1 << 16)),
+            buf: Vec::with_capacity((cap + cap / 4 + 8).min(1 << 16)),
             threshold: f64::INFINITY,
         }
     }
@@ -46,8 +46,19 @@ impl<T: Keyed> TopK<T> {
             return;
         }
         self.buf.push(item);
-        if self.buf.len() >= 2 * self.cap {
+        if self.buf.len() >= self.cap + self.slack() {
             self.cut();
+        }
+    }
+
+    /// Items past `cap` the buffer takes before the next cut. The first cut comes as soon
+    /// as `cap` items are in, so the threshold is finite as early as a heap's; then a
+    /// quarter of `cap`, so a cut costs O(1) an offer and the threshold is never far behind.
+    fn slack(&self) -> usize {
+        if self.threshold.is_finite() {
+            (self.cap / 4).max(8)
+        } else {
+            0
         }
     }
 

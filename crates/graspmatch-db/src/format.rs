@@ -2,8 +2,12 @@
 
 /// The first 8 bytes of every database file.
 pub const MAGIC: [u8; 8] = *b"GMATCHDB";
-/// The format version this build writes and the newest it reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The newest format version this build reads, and the one it writes for databases of
+/// perfect-information grids (occupied bits only, [`kind::PERFECT0`]); a database with
+/// unknown cells is still written as version [`TRI_FORMAT_VERSION`], byte for byte as before.
+pub const FORMAT_VERSION: u32 = 2;
+/// The version of files whose grids are `[occupied | empty]` ([`kind::LEVEL0`]).
+pub const TRI_FORMAT_VERSION: u32 = 1;
 /// Size of the fixed header, bytes.
 pub const HEADER_LEN: usize = 64;
 /// Size of one section-table record, bytes.
@@ -25,8 +29,12 @@ pub mod kind {
     pub const ENTRIES: u32 = 3;
     /// Optional: one `f32` physics success share per entry (readers that predate it skip it).
     pub const PHYSICS: u32 = 4;
-    /// Grid level `j` (0 = finest) is kind `LEVEL0 + j`.
+    /// Grid level `j` (0 = finest) is kind `LEVEL0 + j`: `[occupied | empty]` words.
     pub const LEVEL0: u32 = 16;
+    /// Grid level `j` of perfect-information grids (format version 2) is kind
+    /// `PERFECT0 + j`: occupied words only, every other cell empty. Far above `LEVEL0 + j`
+    /// for any level count a grid spec allows.
+    pub const PERFECT0: u32 = 1 << 16;
 }
 
 /// One record of the section table.

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use graspmatch_core::{DatabaseView, TriGrid, words_for};
+use graspmatch_core::{DatabaseView, Encoding};
 use memmap2::Mmap;
 
 use crate::error::DbError;
@@ -22,6 +22,7 @@ pub struct Database {
     entries: Section,
     physics: Option<Section>,
     levels: Vec<Section>,
+    encoding: Encoding,
     derived_metric: std::sync::OnceLock<Vec<f32>>,
 }
 
@@ -161,10 +162,25 @@ impl Database {
         if let Some(s) = &physics {
             want(s, 4)?;
         }
+        // Grids are stored `[occupied | empty]` (kind LEVEL0 + j) or, from version 2, as
+        // occupied bits of perfect-information grids (PERFECT0 + j); never both.
+        let has = |k: u32| sections.iter().any(|s| s.kind == k);
+        let encoding = if has(kind::PERFECT0) && header.version >= 2 {
+            if has(kind::LEVEL0) {
+                return Err(corrupt("grids are stored in both encodings".into()));
+            }
+            Encoding::Perfect
+        } else {
+            Encoding::Tri
+        };
+        let level0 = match encoding {
+            Encoding::Tri => kind::LEVEL0,
+            Encoding::Perfect => kind::PERFECT0,
+        };
         let mut levels = Vec::new();
         for (j, &cells) in meta.spec.levels().iter().enumerate() {
-            let s = find(kind::LEVEL0 + j as u32)?;
-            want(&s, 16 * words_for(cells) as u64)?;
+            let s = find(level0 + j as u32)?;
+            want(&s, 8 * encoding.words_per_grid(cells) as u64)?;
             levels.push(s);
         }
         let db = Self {
@@ -175,6 +191,7 @@ impl Database {
             entries,
             physics,
             levels,
+            encoding,
             derived_metric: std::sync::OnceLock::new(),
         };
         db.view()?;
@@ -192,6 +209,11 @@ impl Database {
 
     fn section(&self, s: &Section) -> &[u8] {
         &self.map[s.offset as usize..(s.offset + s.len) as usize]
+    }
+
+    /// How the file stores its grids.
+    pub fn encoding(&self) -> Encoding {
+        self.encoding
     }
 
     /// The file's path.
@@ -289,10 +311,12 @@ impl Database {
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
-        DatabaseView::new(self.meta.spec.clone(), levels, labels).map_err(|source| DbError::Core {
-            path: self.path.clone(),
-            source,
-        })
+        DatabaseView::with_encoding(self.meta.spec.clone(), self.encoding, levels, labels).map_err(
+            |source| DbError::Core {
+                path: self.path.clone(),
+                source,
+            },
+        )
     }
 
     /// The grids and their stored labels, viewed in place for the matcher.
@@ -307,11 +331,9 @@ impl Database {
         for level in 0..self.meta.spec.level_count() {
             let n = self.meta.spec.levels()[level];
             for e in 0..view.len() {
-                TriGrid::from_words(n, view.entry_words(level, e).to_vec()).map_err(|source| {
-                    DbError::Corrupt {
-                        path: self.path.clone(),
-                        what: format!("entry {e}, level {n}: {source}"),
-                    }
+                view.grid(level, e).map_err(|source| DbError::Corrupt {
+                    path: self.path.clone(),
+                    what: format!("entry {e}, level {n}: {source}"),
                 })?;
             }
         }
@@ -325,6 +347,7 @@ fn section_name(k: u32) -> String {
         kind::LABELS => "labels".into(),
         kind::ENTRIES => "entries".into(),
         kind::PHYSICS => "physics labels".into(),
+        k if k >= kind::PERFECT0 => format!("grid level {} (occupied bits)", k - kind::PERFECT0),
         k if k >= kind::LEVEL0 => format!("grid level {}", k - kind::LEVEL0),
         k => format!("kind {k}"),
     }

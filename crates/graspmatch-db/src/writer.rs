@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use graspmatch_core::GridDatabase;
+use graspmatch_core::{Encoding, GridDatabase};
 
 #[cfg(target_endian = "big")]
 compile_error!(
@@ -12,8 +12,8 @@ compile_error!(
 
 use crate::error::DbError;
 use crate::format::{
-    ALIGN, FORMAT_VERSION, HEADER_LEN, Header, SECTION_RECORD_LEN, Section, align_up, header_crc,
-    kind,
+    ALIGN, FORMAT_VERSION, HEADER_LEN, Header, SECTION_RECORD_LEN, Section, TRI_FORMAT_VERSION,
+    align_up, header_crc, kind,
 };
 use crate::meta::{DbMetadata, EntryMeta};
 
@@ -92,9 +92,13 @@ pub fn write_with_physics(
     if let Some(p) = &physics {
         payloads.push((kind::PHYSICS, p));
     }
+    let (version, level0) = match grids.encoding() {
+        Encoding::Tri => (TRI_FORMAT_VERSION, kind::LEVEL0),
+        Encoding::Perfect => (FORMAT_VERSION, kind::PERFECT0),
+    };
     for level in 0..grids.spec().level_count() {
         payloads.push((
-            kind::LEVEL0 + level as u32,
+            level0 + level as u32,
             bytemuck::cast_slice(grids.level_words(level)),
         ));
     }
@@ -116,7 +120,7 @@ pub fn write_with_physics(
         .map_or(offset, |s| (s.offset + s.len) as usize);
     let table: Vec<u8> = sections.iter().flat_map(|s| s.encode()).collect();
     let mut header = Header {
-        version: FORMAT_VERSION,
+        version,
         sections: sections.len() as u32,
         file_len: file_len as u64,
         crc: 0,

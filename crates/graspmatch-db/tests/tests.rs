@@ -65,7 +65,7 @@ fn round_trip_matches_like_the_in_memory_database() {
     let view = db.view().expect("view");
     assert_eq!(view.labels(), grids.labels());
     for level in 0..4 {
-        assert_eq!(view.level_words(level), grids.level_words(level));
+        assert_eq!(view.level_words(level), grids.view().level_words(level));
     }
     let q = grids.view().pyramid(5).expect("entry");
     let a = Matcher::new(view, MatchConfig::zhang2011(), &Gripper::pr2())
@@ -199,7 +199,7 @@ fn physics_labels_round_trip_and_choose_the_matching_labels() {
         .view_for(graspmatch_db::LabelSet::Physics)
         .expect("physics view");
     assert_eq!(v.labels(), &physics[..]);
-    assert_eq!(v.level_words(0), grids.level_words(0));
+    assert_eq!(v.level_words(0), grids.view().level_words(0));
 
     // A physics-labelled database derives the metric's labels from each entry's quality.
     let (mut pgrids, entries, mut meta) = sample(30);
@@ -278,4 +278,79 @@ fn merge_carries_physics_labels_and_refuses_a_mix() {
         Database::open(&c).expect("c"),
     ];
     assert!(graspmatch_db::merge(&dbs, &dir().join("merge-mixed.gmdb")).is_err());
+}
+
+/// Perfect-information grids are written as occupied bits only (format version 2, half
+/// the grid bytes) and match exactly like the same grids stored `[occupied | empty]`
+/// (version 1, as before); a grid with an unknown cell keeps a database in version 1.
+#[test]
+fn perfect_encoding_halves_the_grids_and_matches_the_same() {
+    use graspmatch_core::{Encoding, MatchMode, Pyramid, TriGrid};
+    let (grids, entries, meta) = sample(30);
+    assert_eq!(grids.encoding(), Encoding::Perfect);
+    let mut tri = GridDatabase::new_tri(grids.spec().clone());
+    for e in 0..grids.len() {
+        tri.push(&grids.view().pyramid(e).expect("entry"), grids.labels()[e])
+            .expect("push");
+    }
+    let (pp, tp) = (dir().join("perfect.gmdb"), dir().join("tri.gmdb"));
+    graspmatch_db::write(&pp, &grids, &entries, &meta).expect("write");
+    graspmatch_db::write(&tp, &tri, &entries, &meta).expect("write");
+    let (p, t) = (
+        Database::open(&pp).expect("open"),
+        Database::open(&tp).expect("open"),
+    );
+    assert_eq!(p.encoding(), Encoding::Perfect);
+    assert_eq!(t.encoding(), Encoding::Tri);
+    let version = |path: &PathBuf| {
+        let b = std::fs::read(path).expect("read");
+        u32::from_le_bytes([b[8], b[9], b[10], b[11]])
+    };
+    assert_eq!((version(&pp), version(&tp)), (2, 1));
+    let (pv, tv) = (p.view().expect("view"), t.view().expect("view"));
+    assert_eq!(2 * pv.grid_bytes_per_entry(), tv.grid_bytes_per_entry());
+    assert_eq!(p.verify_grids().expect("verify"), 30);
+    let pm = Matcher::new(
+        pv.clone(),
+        MatchConfig::relaxed_symmetric(),
+        &Gripper::pr2(),
+    )
+    .expect("matcher");
+    let tm = Matcher::new(
+        tv.clone(),
+        MatchConfig::relaxed_symmetric(),
+        &Gripper::pr2(),
+    )
+    .expect("matcher");
+    for e in 0..30 {
+        assert_eq!(pv.pyramid(e).expect("p"), tv.pyramid(e).expect("t"));
+        // A query with unknown cells: the entry with its far half hidden.
+        let g = pv.grid(0, e).expect("grid");
+        let n = g.n();
+        let hidden = TriGrid::from_fn(n, |i, j, k| {
+            if k < n / 2 {
+                g.get(i, j, k)
+            } else {
+                graspmatch_core::Cell::Unknown
+            }
+        });
+        let q = Pyramid::from_finest(pv.spec(), hidden).expect("query");
+        for mode in [MatchMode::Pruned, MatchMode::Exhaustive] {
+            assert_eq!(
+                pm.evaluate_with(&q, mode).expect("p"),
+                tm.evaluate_with(&q, mode).expect("t")
+            );
+        }
+    }
+    // One unknown cell and the whole database is stored `[occupied | empty]`.
+    let mut mixed = grids.clone();
+    let unknown = Pyramid::from_finest(grids.spec(), TriGrid::unknown(40)).expect("pyramid");
+    mixed.push(&unknown, 0.0).expect("push");
+    assert_eq!(mixed.encoding(), Encoding::Tri);
+    for e in 0..30 {
+        assert_eq!(
+            mixed.view().pyramid(e).expect("m"),
+            grids.view().pyramid(e).expect("g")
+        );
+    }
 }

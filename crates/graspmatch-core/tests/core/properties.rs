@@ -4,8 +4,8 @@
 use graspmatch_core::pyramid::downsample;
 use graspmatch_core::reference;
 use graspmatch_core::{
-    Cell, GridDatabase, GridSpec, Gripper, GripperMask, Kernel, LevelCost, MatchConfig, MatchMode,
-    Matcher, Pyramid, TriGrid,
+    Cell, Encoding, EntryWords, GridDatabase, GridSpec, Gripper, GripperMask, Kernel, LevelCost,
+    MatchConfig, MatchMode, Matcher, Pyramid, TriGrid,
 };
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
@@ -78,6 +78,37 @@ proptest! {
         }
     }
 
+    /// The kernels read a perfect-information entry from its occupied bits alone and count
+    /// what the reference counts on the whole grid, bounded or not.
+    #[test]
+    fn perfect_entries_equal_reference(level in 0usize..4, ka in kind(), kb in kind(), sa: u64, sb: u64, frac in 0.0..1.5f64) {
+        let (spec, mask) = zhang();
+        let n = spec.levels()[level];
+        let a = grid(n, ka, sa);
+        let b = grid(n, kb, sb);
+        // The entry with every unknown cell made empty: fully known.
+        let b = TriGrid::from_fn(n, |i, j, k| match b.get(i, j, k) {
+            Cell::Unknown => Cell::Empty,
+            c => c,
+        });
+        let perfect = EntryWords { encoding: Encoding::Perfect, words: b.occupied_words() };
+        let (ri, ro) = reference::mismatches(&a, &b, Some((&mask, level)));
+        let cost = LevelCost { inside: 0.9, outside: 0.1 };
+        let full = graspmatch_core::MismatchCounts { inside: ri, outside: ro };
+        let bound = cost.distance(full) * frac;
+        for k in [Kernel::detect(), Kernel::portable()] {
+            let c = k.counts(a.words(), perfect, Some(mask.level(level)));
+            prop_assert_eq!((c.inside, c.outside), (ri, ro));
+            prop_assert_eq!(k.counts(a.words(), perfect, None).total(), ri + ro);
+            let got = k.counts_bounded(a.words(), perfect, Some(mask.level(level)), cost, bound);
+            prop_assert_eq!(got, (cost.distance(full) <= bound).then_some(full));
+            let mut totals = Vec::new();
+            let two: Vec<u64> = b.occupied_words().iter().chain(b.occupied_words()).copied().collect();
+            k.totals_each(a.words(), EntryWords { encoding: Encoding::Perfect, words: &two }, &mut totals);
+            prop_assert_eq!(totals, vec![ri + ro; 2]);
+        }
+    }
+
     #[test]
     fn batch_totals_equal_reference(level in 0usize..4, ka in kind(), sa: u64,
         entries in prop::collection::vec((kind(), any::<u64>()), 0..12)) {
@@ -92,7 +123,7 @@ proptest! {
         }).collect();
         for k in [Kernel::detect(), Kernel::portable()] {
             let mut got = vec![7];
-            k.totals_each(q.words(), &words, &mut got);
+            k.totals_each(q.words(), words.as_slice().into(), &mut got);
             prop_assert_eq!(&got, &want);
         }
     }
