@@ -284,6 +284,76 @@ impl Kernel {
             (Isa::Avx2, true) => unsafe { totals_avx2::<true>(q, e, out) },
         }
     }
+    /// Mismatch counts, split by `mask` when given, between the query words `q` and each
+    /// entry of `entries` (grids back to back), written to `out` (one per entry, replacing
+    /// its content): the exhaustive scan's kernel, one call a level.
+    ///
+    /// # Panics
+    /// When `entries` is not a whole number of grids or the mask has the wrong size.
+    pub fn counts_each(
+        &self,
+        q: &[u64],
+        entries: EntryWords<'_>,
+        mask: Option<&WordMask>,
+        out: &mut Vec<MismatchCounts>,
+    ) {
+        assert!(
+            !q.is_empty() && q.len().is_multiple_of(2),
+            "word slices hold two bitsets"
+        );
+        let stride = match entries.encoding {
+            Encoding::Tri => q.len(),
+            Encoding::Perfect => q.len() / 2,
+        };
+        assert!(
+            entries.words.len().is_multiple_of(stride),
+            "entries are not whole blocks"
+        );
+        if let Some(m) = mask {
+            assert_eq!(m.bits.len(), q.len() / 2, "mask has the wrong word count");
+        }
+        out.clear();
+        out.reserve(entries.words.len() / stride);
+        let perfect = entries.encoding == Encoding::Perfect;
+        let e = entries.words;
+        match (self.0, perfect) {
+            (Isa::Portable, false) => counts_each_impl::<false>(q, e, mask, out),
+            (Isa::Portable, true) => counts_each_impl::<true>(q, e, mask, out),
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as in `counts_bounded`.
+            (Isa::Avx2, false) => unsafe { counts_each_avx2::<false>(q, e, mask, out) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            (Isa::Avx2, true) => unsafe { counts_each_avx2::<true>(q, e, mask, out) },
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,popcnt")]
+fn counts_each_avx2<const PERFECT: bool>(
+    q: &[u64],
+    entries: &[u64],
+    mask: Option<&WordMask>,
+    out: &mut Vec<MismatchCounts>,
+) {
+    counts_each_impl::<PERFECT>(q, entries, mask, out)
+}
+
+#[inline(always)]
+fn counts_each_impl<const PERFECT: bool>(
+    q: &[u64],
+    entries: &[u64],
+    mask: Option<&WordMask>,
+    out: &mut Vec<MismatchCounts>,
+) {
+    let w = q.len() / 2;
+    let stride = if PERFECT { w } else { 2 * w };
+    for e in entries.chunks_exact(stride) {
+        let (eo, ee) = if PERFECT { (e, e) } else { e.split_at(w) };
+        let c = counts_impl::<PERFECT>(q, eo, ee, mask, LevelCost::UNIFORM, f64::INFINITY);
+        out.push(c.unwrap_or_default());
+    }
 }
 
 #[cfg(target_arch = "x86_64")]

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{LimitTarget, MatchConfig, RankBy};
 use crate::database::DatabaseView;
-use crate::distance::{Kernel, LevelCost, WordMask};
+use crate::distance::{EntryWords, Kernel, LevelCost, WordMask};
 use crate::error::CoreError;
 use crate::gripper::{Gripper, GripperMask};
 use crate::pyramid::Pyramid;
@@ -132,18 +132,6 @@ fn loosen(bound: f64) -> f64 {
     } else {
         bound
     }
-}
-
-/// The union of two pools, each entry at its smaller distance, nearest first (ties by
-/// entry), cut to `k`.
-fn merge_pools(a: Vec<(u32, f64)>, b: Vec<(u32, f64)>, k: usize) -> Vec<(u32, f64)> {
-    let mut all = a;
-    all.extend(b);
-    all.sort_by(|x, y| x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)));
-    all.dedup_by_key(|x| x.0);
-    all.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)));
-    all.truncate(k);
-    all
 }
 
 /// Matches query pyramids against a database.
@@ -293,14 +281,12 @@ impl<'a> Matcher<'a> {
         let pool = match mode {
             MatchMode::Pruned => self.pruned_pool_excluding(q, excluded),
             MatchMode::Exhaustive => {
-                let k = self.config.neighbours();
-                let mut pool = self.exhaustive_pool_excluding(q, k, excluded.clone());
-                for &(fy, fz) in &self.config.symmetry.flips()[1..] {
-                    let other =
-                        self.exhaustive_pool_excluding(&q.flipped(fy, fz), k, excluded.clone());
-                    pool = merge_pools(pool, other, k);
-                }
-                pool
+                let copies: Vec<Pyramid> = self.config.symmetry.flips()[1..]
+                    .iter()
+                    .map(|&(fy, fz)| q.flipped(fy, fz))
+                    .collect();
+                let qs: Vec<&Pyramid> = std::iter::once(q).chain(copies.iter()).collect();
+                self.exhaustive_pool_copies(&qs, self.config.neighbours(), excluded)
             }
         };
         if pool.is_empty() {
@@ -597,12 +583,61 @@ impl<'a> Matcher<'a> {
         k: usize,
         excluded: std::ops::Range<u32>,
     ) -> Vec<(u32, f64)> {
+        self.exhaustive_pool_copies(&[q], k, excluded)
+    }
+
+    /// The exact `k` nearest entries by the smallest distance to any of the query's copies
+    /// `qs`, in one pass over the database: each entry is read from memory once and
+    /// compared with every copy while it is in cache. The same pool as each copy's `k`
+    /// nearest merged, each entry at its smallest distance (an entry among the `k` nearest
+    /// by its smallest distance is among the `k` nearest of the copy that gives it); the
+    /// property tests hold it to the plain minimum over copies of every entry.
+    fn exhaustive_pool_copies(
+        &self,
+        qs: &[&Pyramid],
+        k: usize,
+        excluded: std::ops::Range<u32>,
+    ) -> Vec<(u32, f64)> {
+        let n = self.db.len();
+        // d of every (entry, copy), summed coarse to fine like `total_distance`, one level
+        // at a time: each level's slice is streamed from memory once, in order, a block of
+        // entries at a time that every copy is compared with while it is in cache.
+        let copies = qs.len();
+        let mut d = vec![0.0f64; n * copies];
+        let mut counts = Vec::with_capacity(EXHAUSTIVE_BLOCK);
+        for level in (0..self.config.levels.len()).rev() {
+            let w = self.config.levels[level].weight;
+            let cost = self.costs[level];
+            let all = self.db.level_words(level);
+            let stride = all.encoding.words_per_grid(self.db.spec().levels()[level]);
+            for (b, block) in all.words.chunks(stride * EXHAUSTIVE_BLOCK).enumerate() {
+                let first = b * EXHAUSTIVE_BLOCK;
+                for (copy, q) in qs.iter().enumerate() {
+                    let words = EntryWords {
+                        encoding: all.encoding,
+                        words: block,
+                    };
+                    self.kernel.counts_each(
+                        q.level(level).words(),
+                        words,
+                        self.mask_for(level),
+                        &mut counts,
+                    );
+                    for (i, &c) in counts.iter().enumerate() {
+                        d[(first + i) * copies + copy] += w * cost.distance(c);
+                    }
+                }
+            }
+        }
         let mut top = TopK::new(k.max(1));
-        for entry in 0..self.db.len() {
+        for entry in 0..n {
             if excluded.contains(&(entry as u32)) {
                 continue;
             }
-            let d = self.total_distance(q, entry);
+            let d = d[entry * copies..(entry + 1) * copies]
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min);
             top.offer(Ranked {
                 key: d,
                 cand: Candidate {
@@ -645,6 +680,10 @@ impl<'a> Matcher<'a> {
 /// How many candidates ahead of the one being counted the next entry's words are
 /// requested from memory.
 const PREFETCH_AHEAD: usize = 4;
+
+/// Entries of one level the exhaustive scan compares with every copy of a query before it
+/// moves on: 16 finest grids of perfect information are 128 KiB, well inside a core's L2.
+const EXHAUSTIVE_BLOCK: usize = 16;
 
 /// Asks the CPU to start loading the first cache lines of `words`: candidates are visited
 /// best-first, in no memory order, so each entry's block would otherwise start with a

@@ -97,10 +97,11 @@ fn bench_match_json_has_the_tracked_figures() {
         assert!(v[key].as_f64().is_some_and(|x| x > 0.0), "{key}: {v}");
     }
     assert_eq!(v["db_grids"], 60);
-    // 40³, 25³, 10³ and 5³ cells, two bits each, padded to words, plus a 4-byte label.
+    // 40³, 25³, 10³ and 5³ cells, one bit each (perfect information: occupied or not),
+    // padded to words, plus a 4-byte label.
     assert_eq!(
         v["bytes_per_entry"],
-        2.0 * 8.0 * (1000.0 + 245.0 + 16.0 + 2.0) + 4.0
+        8.0 * (1000.0 + 245.0 + 16.0 + 2.0) + 4.0
     );
 }
 

@@ -110,7 +110,7 @@ proptest! {
     }
 
     #[test]
-    fn batch_totals_equal_reference(level in 0usize..4, ka in kind(), sa: u64,
+    fn batch_kernels_equal_reference(level in 0usize..4, ka in kind(), sa: u64,
         entries in prop::collection::vec((kind(), any::<u64>()), 0..12)) {
         let (spec, _) = zhang();
         let n = spec.levels()[level];
@@ -121,10 +121,27 @@ proptest! {
             let (i, o) = reference::mismatches(&q, e, None);
             i + o
         }).collect();
+        let (_, mask) = zhang();
+        let split: Vec<(u32, u32)> = es.iter().map(|e| reference::mismatches(&q, e, Some((&mask, level)))).collect();
+        // The same entries with every unknown cell made empty, as occupied bits only.
+        let known: Vec<TriGrid> = es.iter().map(|e| TriGrid::from_fn(n, |i, j, kk| match e.get(i, j, kk) {
+            Cell::Unknown => Cell::Empty,
+            c => c,
+        })).collect();
+        let occ: Vec<u64> = known.iter().flat_map(|g| g.occupied_words().iter().copied()).collect();
+        let known_split: Vec<(u32, u32)> = known.iter().map(|e| reference::mismatches(&q, e, Some((&mask, level)))).collect();
         for k in [Kernel::detect(), Kernel::portable()] {
             let mut got = vec![7];
             k.totals_each(q.words(), words.as_slice().into(), &mut got);
             prop_assert_eq!(&got, &want);
+            let mut counts = Vec::new();
+            k.counts_each(q.words(), words.as_slice().into(), Some(mask.level(level)), &mut counts);
+            let got: Vec<(u32, u32)> = counts.iter().map(|c| (c.inside, c.outside)).collect();
+            prop_assert_eq!(&got, &split);
+            let perfect = EntryWords { encoding: Encoding::Perfect, words: &occ };
+            k.counts_each(q.words(), perfect, Some(mask.level(level)), &mut counts);
+            let got: Vec<(u32, u32)> = counts.iter().map(|c| (c.inside, c.outside)).collect();
+            prop_assert_eq!(&got, &known_split);
         }
     }
 
