@@ -10,8 +10,13 @@ use crate::reader::Database;
 use crate::writer::write_with_physics;
 
 /// Writes to `out` the concatenation of `inputs`, in order. They must share the grid spec,
-/// the gripper and the label kind (physics labels are carried when every input has them); source meshes listed by several inputs with the same
-/// digest are listed once, and entries point at the merged list.
+/// the gripper and the label kind (physics labels are carried when every input has them);
+/// source meshes listed by several inputs with the same digest are listed once, and
+/// entries point at the merged list; the build records are kept as a list.
+///
+/// When the inputs are the shards `1/N` to `N/N` of one build, in order (`build-db --shard`:
+/// build records equal but for their `shard` field), the result is the file the whole
+/// build writes, byte for byte: the build record without `shard`, every source kept.
 pub fn merge(inputs: &[Database], out: &Path) -> Result<(), DbError> {
     let Some(first) = inputs.first() else {
         return Err(DbError::Corrupt {
@@ -20,9 +25,12 @@ pub fn merge(inputs: &[Database], out: &Path) -> Result<(), DbError> {
         });
     };
     let base = first.metadata();
+    let whole_build = shards_of_one_build(inputs);
     let mut meta = DbMetadata {
         sources: Vec::new(),
-        build: serde_json::Value::Array(Vec::new()),
+        build: whole_build
+            .clone()
+            .unwrap_or(serde_json::Value::Array(Vec::new())),
         ..base.clone()
     };
     let mut grids = GridDatabase::new(base.spec.clone());
@@ -54,14 +62,16 @@ pub fn merge(inputs: &[Database], out: &Path) -> Result<(), DbError> {
             .sources
             .iter()
             .map(|s| match meta.sources.iter().position(|t| t == s) {
-                Some(i) => i as u32,
-                None => {
+                Some(i) if whole_build.is_none() => i as u32,
+                _ => {
                     meta.sources.push(s.clone());
                     (meta.sources.len() - 1) as u32
                 }
             })
             .collect();
-        if let serde_json::Value::Array(a) = &mut meta.build {
+        if let serde_json::Value::Array(a) = &mut meta.build
+            && whole_build.is_none()
+        {
             a.push(m.build.clone());
         }
         let view = db.view()?;
@@ -91,6 +101,29 @@ pub fn merge(inputs: &[Database], out: &Path) -> Result<(), DbError> {
         &meta,
         with_physics.then_some(&physics[..]),
     )
+}
+
+/// The build record of the whole build when `inputs` are its shards 1 to N in order, each
+/// record equal to the others once its `shard` field is removed.
+fn shards_of_one_build(inputs: &[Database]) -> Option<serde_json::Value> {
+    let mut whole = None;
+    for (i, db) in inputs.iter().enumerate() {
+        let build = &db.metadata().build;
+        let shard = build.get("shard")?;
+        let index = shard.get("index")?.as_u64()?;
+        let count = shard.get("count")?.as_u64()?;
+        if index != i as u64 + 1 || count != inputs.len() as u64 {
+            return None;
+        }
+        let mut rest = build.clone();
+        rest.as_object_mut()?.remove("shard");
+        match &whole {
+            None => whole = Some(rest),
+            Some(w) if *w == rest => {}
+            Some(_) => return None,
+        }
+    }
+    whole
 }
 
 /// Writes a copy of `db` to `out` whose build record is `build` (every grid, entry and

@@ -114,8 +114,19 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
     if !(args.scale.is_finite() && args.scale > 0.0) {
         bail!("--scale must be a positive number, got {}", args.scale);
     }
-    let files = collect_meshes(&args.objects)?;
+    let mut files = collect_meshes(&args.objects)?;
     refuse_overwriting_input(&args.out, &files)?;
+    if let Some(shard) = args.shard {
+        let range = shard.range(files.len());
+        if range.is_empty() {
+            bail!(
+                "--shard {shard}: {} mesh files make fewer than {} shards; this one has none",
+                files.len(),
+                shard.count
+            );
+        }
+        files = files[range].to_vec();
+    }
     let interrupted = interrupt_flag();
     let started = Instant::now();
 
@@ -145,8 +156,7 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
             if interrupted.load(Ordering::SeqCst) {
                 return Ok(Outcome::Skipped("interrupted".into()));
             }
-            let digest = u64::from_str_radix(&src.digest, 16).unwrap_or(0);
-            let seed = args.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ digest;
+            let seed = object_seed(args.seed, src);
             let r = build_object(mesh, &gripper, &spec, &params, seed, &interrupted);
             pb.inc(1);
             pb.set_message(src.name.clone());
@@ -171,15 +181,18 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
         // Generated objects' densities from their folder's manifest (objects.json).
         let mut manifests = std::collections::HashMap::new();
         let mut densities = Vec::new();
+        let mut seeds = Vec::new();
         let built: Vec<(&Mesh, &ObjectDataset)> = outcomes
             .iter()
             .zip(&meshes)
             .zip(&files)
-            .filter_map(|((o, m), f)| match o {
-                Outcome::Built(d) => Some((m, d, f)),
+            .zip(&sources)
+            .filter_map(|(((o, m), f), src)| match o {
+                Outcome::Built(d) => Some((m, d, f, src)),
                 Outcome::Skipped(_) => None,
             })
-            .map(|(m, d, f)| {
+            .map(|(m, d, f, src)| {
+                seeds.push(object_seed(args.seed, src));
                 let folder = f.parent().map(Path::to_path_buf).unwrap_or_default();
                 let manifest = manifests.entry(folder.clone()).or_insert_with(|| {
                     graspmatch_geometry::generate::read_manifest(&folder).unwrap_or_default()
@@ -189,8 +202,7 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
                 (m, d)
             })
             .collect();
-        let (labels, t) =
-            label_datasets(&built, &densities, &gripper, pp, args.seed, &interrupted)?;
+        let (labels, t) = label_datasets(&built, &densities, &seeds, &gripper, pp, &interrupted)?;
         physics_labels = Some(labels.into_iter());
         physics_timings = t;
     }
@@ -267,6 +279,10 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
         "settings_version": crate::params::SETTINGS_VERSION,
         "physics": physics,
     });
+    if let Some(shard) = args.shard {
+        // `db merge` of every shard, in order, drops this and writes the whole build's file.
+        meta.build["shard"] = serde_json::json!({ "index": shard.index, "count": shard.count });
+    }
     let t = Instant::now();
     graspmatch_db::write_with_physics(
         &args.out,
@@ -325,6 +341,14 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// The seed of one object's grasps and trials: the build's seed and the mesh's digest,
+/// never its place in the file list, so that every shard of a build makes what the whole
+/// build makes for that object.
+fn object_seed(seed: u64, src: &SourceMesh) -> u64 {
+    let digest = u64::from_str_radix(&src.digest, 16).unwrap_or(0);
+    seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ digest
 }
 
 /// Refuses an output path that is one of the inputs (the output is written by a rename

@@ -99,6 +99,11 @@ pub struct BuildDbArgs {
     /// Seed of every random choice: the same inputs and seed give a byte-identical file.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Build only shard K of N (`K/N`, 1 ≤ K ≤ N): the K-th of N contiguous runs of the
+    /// mesh files in sorted order. `db merge` of shards 1 to N, in order, writes the file
+    /// the whole build writes, byte for byte (docs/database-build.md).
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<Shard>,
     /// Factor from the mesh files' units to metres (0.001 for millimetres).
     #[arg(long, default_value_t = 1.0)]
     pub scale: f32,
@@ -906,4 +911,43 @@ pub struct PlanArgs {
     /// Matching parameters (default: the database's).
     #[command(flatten)]
     pub source: ParamsSource,
+}
+
+/// One of `count` deterministic pieces of a database build (`--shard K/N`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// Which piece, 1 to `count`.
+    pub index: usize,
+    /// How many pieces.
+    pub count: usize,
+}
+
+impl Shard {
+    /// The files of this shard among `len` sorted mesh files: a contiguous run, so that the
+    /// shards in order hold the files in order.
+    pub fn range(&self, len: usize) -> std::ops::Range<usize> {
+        let at = |k: usize| k * len / self.count;
+        at(self.index - 1)..at(self.index)
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = || format!("{s:?} is not K/N with 1 <= K <= N (e.g. 2/8)");
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let index: usize = k.trim().parse().map_err(|_| bad())?;
+        let count: usize = n.trim().parse().map_err(|_| bad())?;
+        if index == 0 || index > count || count > 1 << 20 {
+            return Err(bad());
+        }
+        Ok(Self { index, count })
+    }
 }

@@ -259,6 +259,7 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
         out: raw.clone(),
         gripper: a.gripper.clone(),
         seed: 1,
+        shard: None,
         scale: 1.0,
         no_support_plane: false,
         good: None,

@@ -725,6 +725,7 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
         out: db_path.clone(),
         gripper: "pr2".into(),
         seed: a.seed,
+        shard: None,
         scale: 1.0,
         no_support_plane: false,
         good: None,

@@ -45,13 +45,15 @@ pub struct PhysicsTimings {
 
 /// Labels every grasp of every `(mesh, dataset)` pair, object `o` at density
 /// `densities[o]` when given (else the parameters'). Returns, per object, one label per
-/// sample in order. `seed` makes the perturbations reproducible.
+/// sample in order. `seeds[o]` makes object `o`'s perturbations reproducible: a seed of the
+/// object's own (not of its place in the list), so that a build split into shards labels
+/// each object as the whole build does.
 pub fn label_datasets(
     objects: &[(&Mesh, &ObjectDataset)],
     densities: &[Option<f32>],
+    seeds: &[u64],
     gripper: &Gripper,
     params: &PhysicsParams,
-    seed: u64,
     stop: &AtomicBool,
 ) -> anyhow::Result<(Vec<Vec<PhysicsLabel>>, PhysicsTimings)> {
     let started = Instant::now();
@@ -92,9 +94,12 @@ pub fn label_datasets(
             let sample = &d.samples[s];
             let pi = sample.stable_pose as usize;
             let world_from_gripper = d.stable_poses[pi] * sample.object_from_gripper;
-            let grasp_seed = seed
+            let grasp_seed = seeds
+                .get(o)
+                .copied()
+                .unwrap_or(0)
                 .wrapping_mul(0x9E37_79B9_7F4A_7C15)
-                .wrapping_add(((o as u64) << 32) | s as u64);
+                .wrapping_add(s as u64);
             let t = Instant::now();
             let label = label_grasp(
                 &placed[o][pi],

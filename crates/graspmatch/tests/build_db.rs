@@ -1014,3 +1014,69 @@ fn out_never_replaces_an_input() {
     let o = graspmatch(&["db", "verify", s(&db)]);
     assert!(o.status.success());
 }
+
+/// A build split with `--shard K/N` and merged in order is the whole build, byte for byte,
+/// physics labels included; a shard that names no file or a malformed one is refused.
+#[test]
+fn shards_merge_into_the_whole_build() {
+    let objs = objects("shards");
+    let d = dir("shards");
+    let whole = d.join("whole.gmdb");
+    let physics = ["--labels", "both", "--trials", "2"];
+    let o = build(&objs, &whole, &physics);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut parts = Vec::new();
+    for k in 1..=2 {
+        let part = d.join(format!("part{k}.gmdb"));
+        let shard = format!("{k}/2");
+        let mut extra = physics.to_vec();
+        extra.extend(["--shard", &shard]);
+        let o = build(&objs, &part, &extra);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        parts.push(part);
+    }
+    // Each shard holds one of the two objects.
+    for p in &parts {
+        let info = String::from_utf8_lossy(&graspmatch(&["db", "info", s(p)]).stdout).into_owned();
+        assert_eq!(info.matches(".stl").count(), 1, "{info}");
+    }
+    let merged = d.join("merged.gmdb");
+    let o = graspmatch(&[
+        "db",
+        "merge",
+        s(&parts[0]),
+        s(&parts[1]),
+        "--out",
+        s(&merged),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        std::fs::read(&whole).expect("read") == std::fs::read(&merged).expect("read"),
+        "the merged shards differ from the whole build"
+    );
+    // Out of order, it is an ordinary merge: not the whole build's file.
+    let swapped = d.join("swapped.gmdb");
+    let o = graspmatch(&[
+        "db",
+        "merge",
+        s(&parts[1]),
+        s(&parts[0]),
+        "--out",
+        s(&swapped),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::read(&whole).expect("read") != std::fs::read(&swapped).expect("read"));
+    for (bad, why) in [
+        ("3/2", "K/N"),
+        ("0/2", "K/N"),
+        ("x", "K/N"),
+        ("1/3", "none"),
+    ] {
+        let out = d.join("bad.gmdb");
+        let o = build(&objs, &out, &["--shard", bad]);
+        assert_eq!(o.status.code(), Some(2), "--shard {bad}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(why), "--shard {bad}: {err}");
+        assert!(!out.exists());
+    }
+}
