@@ -197,6 +197,32 @@ impl GridDatabase {
         }
     }
 
+    /// Reserves room for `entries` more grids in the current encoding, so that a large
+    /// database grows without the reallocations that briefly double its memory.
+    pub fn reserve(&mut self, entries: usize) {
+        for (level, words) in self.levels.iter_mut().enumerate() {
+            let n = self.spec.levels()[level];
+            words.reserve(entries.saturating_mul(self.encoding.words_per_grid(n)));
+        }
+        self.labels.reserve(entries);
+    }
+
+    /// A view of the first `entries` grids (all of them when there are fewer).
+    pub fn prefix_view(&self, entries: usize) -> DatabaseView<'_> {
+        let n = entries.min(self.len());
+        DatabaseView {
+            spec: self.spec.clone(),
+            encoding: self.encoding,
+            levels: self
+                .levels
+                .iter()
+                .enumerate()
+                .map(|(level, w)| &w[..n * self.encoding.words_per_grid(self.spec.levels()[level])])
+                .collect(),
+            labels: &self.labels[..n],
+        }
+    }
+
     /// Appends a pyramid with its label (success probability in [0, 1]).
     pub fn push(&mut self, pyramid: &Pyramid, label: f32) -> Result<(), CoreError> {
         if !(0.0..=1.0).contains(&label) {

@@ -254,6 +254,29 @@ pub enum BenchCommand {
     /// Physics trial speed on one core and on all, against a 5x finer time step (the
     /// reference), with the labels' agreement between the two.
     Physics(BenchPhysicsArgs),
+    /// Matching time and memory against database size (synthetic solid-shape grids, one
+    /// growing database): pruned with the paper's and the default settings, exhaustive.
+    Scaling(BenchScalingArgs),
+}
+
+/// Arguments of `graspmatch bench scaling`.
+#[derive(Debug, Args)]
+pub struct BenchScalingArgs {
+    /// Database sizes, grids, comma-separated (each a prefix of the next).
+    #[arg(long, value_delimiter = ',', default_values_t = [10_000usize, 100_000, 1_000_000])]
+    pub sizes: Vec<usize>,
+    /// Queries matched pruned at each size.
+    #[arg(long, default_value_t = 400)]
+    pub queries: usize,
+    /// Queries matched exhaustively at each size.
+    #[arg(long, default_value_t = 8)]
+    pub exhaustive_queries: usize,
+    /// Seed of the synthetic grids.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Folder for scaling.json, scaling.md and scaling.png/.svg.
+    #[arg(long)]
+    pub out_dir: PathBuf,
 }
 
 /// Arguments of `graspmatch bench physics`.
@@ -437,7 +460,7 @@ pub struct BenchMatchArgs {
     #[arg(long)]
     pub db: Option<PathBuf>,
     /// Number of synthetic database grids (the paper's database had 13,225).
-    #[arg(long, default_value_t = 13_225)]
+    #[arg(long, alias = "grids", default_value_t = 13_225)]
     pub db_grids: usize,
     /// Query grids matched with the fast pruned matcher (per thread setting).
     #[arg(long, default_value_t = 2_000)]

@@ -4,6 +4,7 @@
 
 mod bench;
 mod bench_physics;
+mod bench_scaling;
 mod build_db;
 mod cli;
 mod db_cmd;
@@ -123,5 +124,6 @@ fn run(cli: cli::Cli) -> anyhow::Result<()> {
         cli::Command::Bench(cli::BenchCommand::Extract(args)) => bench::run_extract(args),
         cli::Command::Bench(cli::BenchCommand::Plan(args)) => bench::run_plan(args),
         cli::Command::Bench(cli::BenchCommand::Physics(args)) => bench_physics::run(args),
+        cli::Command::Bench(cli::BenchCommand::Scaling(args)) => bench_scaling::run(args),
     }
 }
