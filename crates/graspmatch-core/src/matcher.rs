@@ -434,37 +434,41 @@ impl<'a> Matcher<'a> {
         for (copy, q) in qs.iter().enumerate() {
             self.kernel
                 .totals_each(q.level(level).words(), level_words, &mut one);
-            for (entry, &t) in one.iter().enumerate() {
-                totals[entry * copies + copy] = t;
+            for (slot, &t) in totals.iter_mut().skip(copy).step_by(copies).zip(&one) {
+                *slot = t;
             }
         }
-        // The same arithmetic as `prune_level` with a running distance of 0.
-        let admitted = |t: u32| {
-            let b = t as f64;
-            let running = 0.0 + w * b;
-            !match self.config.limit_applies_to {
-                LimitTarget::LevelDistance => b > params.limit,
-                LimitTarget::RunningDistance => running > params.limit,
-            }
-        };
         let max_count = self.db.spec().levels()[level].pow(3);
+        // Whether a count is within the level's limit: the same arithmetic as
+        // `prune_level` with a running distance of 0, once per possible count.
+        let admitted: Vec<bool> = (0..=max_count)
+            .map(|t| {
+                let b = t as f64;
+                let running = 0.0 + w * b;
+                !match self.config.limit_applies_to {
+                    LimitTarget::LevelDistance => b > params.limit,
+                    LimitTarget::RunningDistance => running > params.limit,
+                }
+            })
+            .collect();
+        // The pairs outside `excluded`, in (entry, copy) order: two runs of `totals`.
+        let cut = |i: u32| (i as usize).min(n) * copies;
+        let runs = [
+            (0, &totals[..cut(excluded.start)]),
+            (
+                cut(excluded.end.max(excluded.start)),
+                &totals[cut(excluded.end.max(excluded.start))..],
+            ),
+        ];
         let mut hist = vec![0usize; max_count + 1];
-        let pairs = |f: &mut dyn FnMut(usize, usize, u32)| {
-            for entry in 0..n {
-                if excluded.contains(&(entry as u32)) {
-                    continue;
-                }
-                for copy in 0..copies {
-                    let t = totals[entry * copies + copy];
-                    f(entry, copy, t);
+        for (_, run) in runs {
+            for &t in run {
+                let t = (t as usize).min(max_count);
+                if admitted[t] {
+                    hist[t] += 1;
                 }
             }
-        };
-        pairs(&mut |_, _, t| {
-            if admitted(t) {
-                hist[(t as usize).min(max_count)] += 1;
-            }
-        });
+        }
         // The largest count kept, and how many pairs of that count get in.
         let mut taken = 0usize;
         let mut last = None;
@@ -496,19 +500,22 @@ impl<'a> Matcher<'a> {
             start[last_t + 1]
         ];
         let mut next = start.clone();
-        pairs(&mut |entry, copy, t| {
-            let t = t as usize;
-            // A full bucket is the last count's, past its quota: later in (entry, copy).
-            if t > last_t || !admitted(t as u32) || next[t] == start[t + 1] {
-                return;
+        for (first, run) in runs {
+            for (i, &t) in run.iter().enumerate() {
+                let t = t as usize;
+                // A full bucket is the last count's, past its quota: later in (entry, copy).
+                if t > last_t || !admitted[t] || next[t] == start[t + 1] {
+                    continue;
+                }
+                let pair = first + i;
+                out[next[t]] = Candidate {
+                    entry: (pair / copies) as u32,
+                    copy: (pair % copies) as u8,
+                    running: 0.0 + w * t as f64,
+                };
+                next[t] += 1;
             }
-            out[next[t]] = Candidate {
-                entry: entry as u32,
-                copy: copy as u8,
-                running: 0.0 + w * t as f64,
-            };
-            next[t] += 1;
-        });
+        }
         Some(out)
     }
 

@@ -974,3 +974,29 @@ impl std::str::FromStr for Shard {
         Ok(Self { index, count })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Shard;
+
+    /// The shards of any file count are contiguous, in order, and cover every file once.
+    #[test]
+    fn shards_partition_the_files_in_order() {
+        for len in 0..40 {
+            for count in 1..12 {
+                let mut next = 0;
+                for index in 1..=count {
+                    let r = Shard { index, count }.range(len);
+                    assert_eq!(r.start, next, "{index}/{count} of {len}");
+                    assert!(r.len() <= len.div_ceil(count));
+                    next = r.end;
+                }
+                assert_eq!(next, len);
+            }
+        }
+        assert_eq!("3/8".parse::<Shard>(), Ok(Shard { index: 3, count: 8 }));
+        for bad in ["0/8", "9/8", "8", "a/b", "1/0", ""] {
+            assert!(bad.parse::<Shard>().is_err(), "{bad}");
+        }
+    }
+}

@@ -402,3 +402,42 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// Leaving a range of entries out (the leave-one-out protocols) gives the pool of a
+    /// database without them, pruned and exhaustive, with or without symmetric copies.
+    #[test]
+    fn excluding_entries_equals_a_database_without_them(
+        entries in prop::collection::vec((kind(), any::<u64>(), any::<bool>()), 2..30),
+        qk in kind(), qs: u64, from in 0usize..30, len in 0usize..12,
+        keeps in [1usize..30, 1usize..30, 1usize..30, 1usize..30],
+        symmetric: bool,
+    ) {
+        let mut config = small_config(keeps, [800.0, 200.0, 100.0, 40.0], false, false);
+        if symmetric {
+            config.symmetry = graspmatch_core::Symmetry::HalfTurnAndMirrors;
+        }
+        let (a, b) = (from.min(entries.len()), (from + len).min(entries.len()));
+        let db = small_setup(&entries, &config);
+        let kept: Vec<_> = entries[..a].iter().chain(&entries[b..]).copied().collect();
+        let spec = config.spec().expect("spec");
+        let q = Pyramid::from_finest(&spec, grid(12, qk, qs)).expect("shape");
+        let m = Matcher::new(db.view(), config.clone(), &Gripper::pr2()).expect("matcher");
+        let back = |e: u32| if (e as usize) < a { e } else { e + (b - a) as u32 };
+        for mode in [MatchMode::Pruned, MatchMode::Exhaustive] {
+            let got = m.evaluate_excluding(&q, mode, a as u32..b as u32).expect("eval");
+            if kept.is_empty() {
+                prop_assert!(got.neighbours.is_empty());
+                continue;
+            }
+            let small = small_setup(&kept, &config);
+            let ms = Matcher::new(small.view(), config.clone(), &Gripper::pr2()).expect("matcher");
+            let want = ms.evaluate_with(&q, mode).expect("eval");
+            let got: Vec<(u32, f64)> = got.neighbours.iter().map(|n| (n.entry, n.distance)).collect();
+            let want: Vec<(u32, f64)> = want.neighbours.iter().map(|n| (back(n.entry), n.distance)).collect();
+            prop_assert_eq!(got, want);
+        }
+    }
+}
