@@ -256,18 +256,7 @@ impl Kernel {
     /// # Panics
     /// When `entries` is not a whole number of blocks; callers check shapes once, up front.
     pub fn totals_each(&self, q: &[u64], entries: EntryWords<'_>, out: &mut Vec<u32>) {
-        assert!(
-            !q.is_empty() && q.len().is_multiple_of(2),
-            "word slices hold two bitsets"
-        );
-        let stride = match entries.encoding {
-            Encoding::Tri => q.len(),
-            Encoding::Perfect => q.len() / 2,
-        };
-        assert!(
-            entries.words.len().is_multiple_of(stride),
-            "entries are not whole blocks"
-        );
+        let stride = grid_stride(q, entries);
         out.clear();
         out.reserve(entries.words.len() / stride);
         let perfect = entries.encoding == Encoding::Perfect;
@@ -284,6 +273,7 @@ impl Kernel {
             (Isa::Avx2, true) => unsafe { totals_avx2::<true>(q, e, out) },
         }
     }
+
     /// Mismatch counts, split by `mask` when given, between the query words `q` and each
     /// entry of `entries` (grids back to back), written to `out` (one per entry, replacing
     /// its content): the exhaustive scan's kernel, one call a level.
@@ -297,18 +287,7 @@ impl Kernel {
         mask: Option<&WordMask>,
         out: &mut Vec<MismatchCounts>,
     ) {
-        assert!(
-            !q.is_empty() && q.len().is_multiple_of(2),
-            "word slices hold two bitsets"
-        );
-        let stride = match entries.encoding {
-            Encoding::Tri => q.len(),
-            Encoding::Perfect => q.len() / 2,
-        };
-        assert!(
-            entries.words.len().is_multiple_of(stride),
-            "entries are not whole blocks"
-        );
+        let stride = grid_stride(q, entries);
         if let Some(m) = mask {
             assert_eq!(m.bits.len(), q.len() / 2, "mask has the wrong word count");
         }
@@ -354,6 +333,26 @@ fn counts_each_impl<const PERFECT: bool>(
         let c = counts_impl::<PERFECT>(q, eo, ee, mask, LevelCost::UNIFORM, f64::INFINITY);
         out.push(c.unwrap_or_default());
     }
+}
+
+/// Words one grid of `entries` takes, for query words `q`.
+///
+/// # Panics
+/// When `q` is not two bitsets or `entries` is not a whole number of grids.
+fn grid_stride(q: &[u64], entries: EntryWords<'_>) -> usize {
+    assert!(
+        !q.is_empty() && q.len().is_multiple_of(2),
+        "word slices hold two bitsets"
+    );
+    let stride = match entries.encoding {
+        Encoding::Tri => q.len(),
+        Encoding::Perfect => q.len() / 2,
+    };
+    assert!(
+        entries.words.len().is_multiple_of(stride),
+        "entries are not whole blocks"
+    );
+    stride
 }
 
 #[cfg(target_arch = "x86_64")]
