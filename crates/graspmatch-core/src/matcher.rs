@@ -281,10 +281,7 @@ impl<'a> Matcher<'a> {
         let pool = match mode {
             MatchMode::Pruned => self.pruned_pool_excluding(q, excluded),
             MatchMode::Exhaustive => {
-                let copies: Vec<Pyramid> = self.config.symmetry.flips()[1..]
-                    .iter()
-                    .map(|&(fy, fz)| q.flipped(fy, fz))
-                    .collect();
+                let copies = self.copies(q);
                 let qs: Vec<&Pyramid> = std::iter::once(q).chain(copies.iter()).collect();
                 self.exhaustive_pool_copies(&qs, self.config.neighbours(), excluded)
             }
@@ -359,11 +356,7 @@ impl<'a> Matcher<'a> {
         q: &Pyramid,
         excluded: std::ops::Range<u32>,
     ) -> Vec<(u32, f64)> {
-        let flips = self.config.symmetry.flips();
-        let copies: Vec<Pyramid> = flips[1..]
-            .iter()
-            .map(|&(fy, fz)| q.flipped(fy, fz))
-            .collect();
+        let copies = self.copies(q);
         let qs: Vec<&Pyramid> = std::iter::once(q).chain(copies.iter()).collect();
         let levels = self.config.levels.len();
         let coarsest = levels - 1;
@@ -397,6 +390,23 @@ impl<'a> Matcher<'a> {
         cands.iter().map(|c| (c.entry, c.running)).collect()
     }
 
+    /// The query's symmetric copies (`MatchConfig::symmetry`), the query itself not
+    /// included.
+    fn copies(&self, q: &Pyramid) -> Vec<Pyramid> {
+        self.config.symmetry.flips()[1..]
+            .iter()
+            .map(|&(fy, fz)| q.flipped(fy, fz))
+            .collect()
+    }
+
+    /// How many `(entry, copy)` pairs level `level` keeps with `copies` copies: the finest
+    /// level keeps its count per copy, so that the entries left after each keeps its
+    /// nearest copy are still `keep`.
+    fn keep_at(&self, level: usize, copies: usize) -> usize {
+        let keep = self.config.levels[level].keep;
+        if level == 0 { keep * copies } else { keep }
+    }
+
     /// [`prune_level`](Self::prune_level) at the coarsest level over every `(entry, copy)`
     /// pair, by counting: when that level's distance is a plain mismatch count (no gripper
     /// weighting) and the ranking key grows strictly with it, the kept pairs are those of
@@ -420,11 +430,7 @@ impl<'a> Matcher<'a> {
         if !(plain_count && key_grows) {
             return None;
         }
-        let keep = if level == 0 {
-            params.keep * qs.len()
-        } else {
-            params.keep
-        };
+        let keep = self.keep_at(level, qs.len());
         let n = self.db.len();
         let copies = qs.len();
         let level_words = self.db.level_words(level);
@@ -453,12 +459,10 @@ impl<'a> Matcher<'a> {
             .collect();
         // The pairs outside `excluded`, in (entry, copy) order: two runs of `totals`.
         let cut = |i: u32| (i as usize).min(n) * copies;
+        let resume = cut(excluded.end.max(excluded.start));
         let runs = [
             (0, &totals[..cut(excluded.start)]),
-            (
-                cut(excluded.end.max(excluded.start)),
-                &totals[cut(excluded.end.max(excluded.start))..],
-            ),
+            (resume, &totals[resume..]),
         ];
         let mut hist = vec![0usize; max_count + 1];
         for (_, run) in runs {
@@ -524,14 +528,7 @@ impl<'a> Matcher<'a> {
         let cost = self.costs[level];
         let w = params.weight;
         let mask = self.mask_for(level);
-        // The finest level keeps as many pairs per copy, so that the entries left after
-        // each keeps its nearest copy are still `keep`.
-        let keep = if level == 0 {
-            params.keep * qs.len()
-        } else {
-            params.keep
-        };
-        let mut top = TopK::new(keep);
+        let mut top = TopK::new(self.keep_at(level, qs.len()));
         for (i, &c) in cands.iter().enumerate() {
             if let Some(next) = cands.get(i + PREFETCH_AHEAD) {
                 prefetch(self.db.entry_words(level, next.entry as usize).words);
