@@ -8,6 +8,7 @@
 //! side_m = 0.12
 //! gripper_weight_inside = 0.9
 //! gripper_weight_outside = 0.1
+//! gripper_region = { kind = "volume" }  # or "closing_region", or "grown" with margin_m
 //! limit_applies_to = "level_distance"   # or "running_distance"
 //! rank_by = "running_distance"          # or "level_distance"
 //!
@@ -83,6 +84,10 @@ pub struct MatchConfig {
     pub gripper_weight_inside: f64,
     /// Weight of a mismatching cell outside the gripper volume (gripper-weighted levels).
     pub gripper_weight_outside: f64,
+    /// Which cells weigh `gripper_weight_inside`: the gripper volume (the paper), or
+    /// another region of the gripper frame (`db calibrate --tune` chooses among them on
+    /// training objects).
+    pub gripper_region: GripperRegion,
     /// Which distance the per-level limits bound.
     pub limit_applies_to: LimitTarget,
     /// Which distance ranks the candidates at each level.
@@ -107,6 +112,38 @@ pub struct MatchConfig {
     /// nearly touches pass: on YCB single views it scores better than 1 (closing region
     /// seen 0.857 -> 0.867) and ideal grids are unchanged (docs/experiments.md).
     pub collision_veto_cells: u32,
+}
+
+/// The region of the gripper frame whose cells weigh `gripper_weight_inside` in the cell
+/// distance (at the gripper-weighted levels); the others weigh `gripper_weight_outside`.
+///
+/// In TOML: `gripper_region = { kind = "grown", margin_m = 0.01 }`, or `kind = "volume"` or
+/// `"closing_region"`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
+pub enum GripperRegion {
+    /// The gripper volume: closing region, fingers and palm (the paper).
+    #[default]
+    Volume,
+    /// The space between the open finger pads only: what the fingers close on.
+    ClosingRegion,
+    /// The gripper volume grown by a margin on every side: the surface just outside the
+    /// fingers and palm (how far the object reaches past them) weighs as much as inside.
+    Grown {
+        /// The margin, metres, in [0, 0.05].
+        margin_m: f32,
+    },
+}
+
+impl GripperRegion {
+    /// A short name for reports: `volume`, `closing-region`, `grown-10mm`.
+    pub fn label(self) -> String {
+        match self {
+            GripperRegion::Volume => "volume".into(),
+            GripperRegion::ClosingRegion => "closing-region".into(),
+            GripperRegion::Grown { margin_m } => format!("grown-{:.0}mm", margin_m * 1000.0),
+        }
+    }
 }
 
 /// Symmetric copies of a query that match the same database grasps.
@@ -176,6 +213,7 @@ impl MatchConfig {
             ],
             gripper_weight_inside: 0.9,
             gripper_weight_outside: 0.1,
+            gripper_region: GripperRegion::Volume,
             limit_applies_to: LimitTarget::LevelDistance,
             rank_by: RankBy::RunningDistance,
             fallback_score: 0.5,
@@ -291,6 +329,13 @@ impl MatchConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(format!("{what} must be >= 0, got {v}"));
             }
+        }
+        if let GripperRegion::Grown { margin_m } = self.gripper_region
+            && !(margin_m.is_finite() && (0.0..=0.05).contains(&margin_m))
+        {
+            return bad(format!(
+                "gripper_region: margin_m must be in [0, 0.05] metres, got {margin_m}"
+            ));
         }
         if self.collision_veto_cells == 0 {
             return bad("collision_veto_cells must be at least 1".into());

@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::config::GripperRegion;
 use crate::distance::WordMask;
 use crate::error::CoreError;
 use crate::grid::words_for;
@@ -17,6 +18,14 @@ pub struct Aabb {
 }
 
 impl Aabb {
+    /// The box grown by `margin` (metres) on every side.
+    pub fn grown(&self, margin: f32) -> Aabb {
+        Aabb {
+            min: self.min.map(|v| v - margin),
+            max: self.max.map(|v| v + margin),
+        }
+    }
+
     /// True when `p` lies inside the box or on its boundary.
     pub fn contains(&self, p: [f32; 3]) -> bool {
         (0..3).all(|a| p[a] >= self.min[a] && p[a] <= self.max[a])
@@ -232,9 +241,22 @@ pub struct GripperMask {
 impl GripperMask {
     /// Rasterises `gripper` on every level of `spec`.
     pub fn new(spec: &GridSpec, gripper: &Gripper) -> Self {
+        Self::for_region(spec, gripper, GripperRegion::Volume)
+    }
+
+    /// Rasterises `region` of `gripper`'s frame on every level of `spec`: the cells that
+    /// weigh `gripper_weight_inside` under [`crate::MatchConfig::gripper_region`].
+    pub fn for_region(spec: &GridSpec, gripper: &Gripper, region: GripperRegion) -> Self {
         let boxes = gripper.boxes();
+        let inside = |c: [f32; 3]| match region {
+            GripperRegion::Volume => boxes.contains(c),
+            GripperRegion::ClosingRegion => boxes.closing_region.contains(c),
+            GripperRegion::Grown { margin_m } => {
+                boxes.all().iter().any(|b| b.grown(margin_m).contains(c))
+            }
+        };
         let levels = (0..spec.level_count())
-            .map(|l| WordMask::new(cell_bits(spec, l, |c| boxes.contains(c))))
+            .map(|l| WordMask::new(cell_bits(spec, l, inside)))
             .collect();
         Self { levels }
     }

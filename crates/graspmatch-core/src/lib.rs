@@ -57,7 +57,9 @@ mod topk;
 pub use baseline::{Baseline, hybrid_score};
 pub use calibration::{Calibration, Feature, Features};
 pub use cell::Cell;
-pub use config::{DEFAULT_PRESET, LevelParams, LimitTarget, MatchConfig, RankBy, Symmetry};
+pub use config::{
+    DEFAULT_PRESET, GripperRegion, LevelParams, LimitTarget, MatchConfig, RankBy, Symmetry,
+};
 pub use database::{DatabaseView, GridDatabase};
 pub use distance::{Encoding, EntryWords, Kernel, LevelCost, MismatchCounts, WordMask};
 pub use error::CoreError;

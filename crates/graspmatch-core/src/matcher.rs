@@ -168,7 +168,7 @@ impl<'a> Matcher<'a> {
                 db.spec().levels()
             )));
         }
-        let mask = GripperMask::new(&spec, gripper);
+        let mask = GripperMask::for_region(&spec, gripper, config.gripper_region);
         let boxes = gripper.boxes();
         let body = crate::gripper::cell_bits(&spec, 0, |c| boxes.body_contains(c));
         let costs = config

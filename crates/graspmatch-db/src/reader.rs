@@ -23,6 +23,7 @@ pub struct Database {
     physics: Option<Section>,
     levels: Vec<Section>,
     encoding: Encoding,
+    version: u32,
     derived_metric: std::sync::OnceLock<Vec<f32>>,
 }
 
@@ -192,6 +193,7 @@ impl Database {
             physics,
             levels,
             encoding,
+            version: header.version,
             derived_metric: std::sync::OnceLock::new(),
         };
         db.view()?;
@@ -214,6 +216,12 @@ impl Database {
     /// How the file stores its grids.
     pub fn encoding(&self) -> Encoding {
         self.encoding
+    }
+
+    /// The file's format version (1: grids as two bitsets; 2: perfect-information grids
+    /// as one).
+    pub fn format_version(&self) -> u32 {
+        self.version
     }
 
     /// The file's path.

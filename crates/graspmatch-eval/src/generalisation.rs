@@ -302,70 +302,106 @@ fn unit_vector(rng: &mut ChaCha8Rng) -> Vec3 {
     }
 }
 
-/// Runs the benchmark: every test object of `objects`, `params.views` scenes each, scored
-/// against `db`'s label set `labels` (the database must not hold them; the caller checks)
-/// with `config`, truth by the physics trial with `physics`. `progress` is called once per
-/// scene done.
-#[allow(clippy::too_many_arguments)]
-pub fn generalisation(
-    db: &Database,
-    labels: graspmatch_db::LabelSet,
-    config: &MatchConfig,
+/// One benchmark grasp before matching: where it came from, its grid and its truth.
+#[derive(Debug, Clone)]
+pub struct SceneQuery {
+    /// Index of the test object.
+    pub object: u32,
+    /// Its family.
+    pub family: String,
+    /// The test object's index among the database's objects, when the database holds it
+    /// (its grasps are then left out of every match).
+    pub held_out: Option<usize>,
+    /// The scene (object, view) it was scored in.
+    pub scene: u32,
+    /// Where the grasp came from.
+    pub kind: Kind,
+    /// `world_from_gripper`.
+    pub pose: Pose,
+    /// Share of the physics trials that held (0 when it could not be run).
+    pub held: f32,
+    /// Whether the nominal trial ran.
+    pub ran: bool,
+    /// The baseline's score.
+    pub baseline: f64,
+    /// Share of the grid's cells known.
+    pub known_fraction: f64,
+    /// The grid pyramid extracted from the scene's view.
+    pub pyramid: Pyramid,
+}
+
+/// The benchmark's scenes, scanned and tried in physics, not yet matched.
+#[derive(Debug, Clone, Default)]
+pub struct Scenes {
+    /// Every query grasp, scene by scene.
+    pub queries: Vec<SceneQuery>,
+    /// Scenes made.
+    pub scenes: usize,
+    /// Scenes without a planner candidate: `(object name, why)`.
+    pub empty_scenes: Vec<(String, String)>,
+}
+
+/// Physics outcomes of an earlier run of the same scenes (same objects, parameters and
+/// seed), so that a run that changes only the matching skips the trials. A grasp is looked
+/// up by its scene and its exact pose; one not found is tried.
+#[derive(Debug, Clone, Default)]
+pub struct KnownTruth {
+    outcomes: std::collections::HashMap<(u32, [u32; 7]), (f32, bool)>,
+}
+
+impl KnownTruth {
+    /// The outcomes of `trials` (a report's `trials`).
+    pub fn from_trials(trials: &[Trial]) -> Self {
+        let outcomes = trials
+            .iter()
+            .map(|t| ((t.scene, pose_key(t.pose.0, t.pose.1)), (t.held, t.ran)))
+            .collect();
+        Self { outcomes }
+    }
+
+    /// Grasps known.
+    pub fn len(&self) -> usize {
+        self.outcomes.len()
+    }
+
+    /// True when no grasp is known.
+    pub fn is_empty(&self) -> bool {
+        self.outcomes.is_empty()
+    }
+
+    fn get(&self, scene: u32, pose: &Pose) -> Option<(f32, bool)> {
+        self.outcomes
+            .get(&(
+                scene,
+                pose_key(pose.translation.to_array(), pose.rotation.to_array()),
+            ))
+            .copied()
+    }
+}
+
+fn pose_key(t: [f32; 3], q: [f32; 4]) -> [u32; 7] {
+    let mut k = [0u32; 7];
+    for (o, v) in k.iter_mut().zip(t.iter().chain(q.iter())) {
+        *o = v.to_bits();
+    }
+    k
+}
+
+/// Makes the benchmark's scenes: every test object of `objects` on the table,
+/// `params.views` noisy views each, the query grasps of each view (planner, perturbed,
+/// random) with their grids on `spec` and their physics outcome on the true mesh (from
+/// `truth` where it knows the grasp). `progress` is called once per scene done.
+pub fn collect_scenes(
+    spec: &graspmatch_core::GridSpec,
+    gripper: &Gripper,
     objects: &[TestObject],
     physics: &PhysicsParams,
     params: &GeneralisationParams,
-    calibration: Option<&graspmatch_core::Calibration>,
+    truth: Option<&KnownTruth>,
     progress: &(dyn Fn() + Sync),
-) -> Result<Outcome, ExperimentError> {
-    let view = db.view_for(labels)?;
-    let spec = view.spec().clone();
-    let gripper: Gripper = db.metadata().gripper.clone();
-    let ranges = object_ranges(db)?;
-    let total = ranges.len();
-    // The databases: sub-databases of fewer objects, then the whole one.
-    let mut counts: Vec<usize> = params
-        .object_counts
-        .iter()
-        .copied()
-        .filter(|&c| c > 0 && c < total)
-        .collect();
-    counts.sort_unstable();
-    counts.dedup();
-    let subsets: Vec<Vec<usize>> = counts
-        .iter()
-        .map(|&c| object_subset(total, c, params.seed))
-        .collect();
-    let subs: Vec<GridDatabase> = subsets
-        .iter()
-        .map(|objs| sub_database(&view, &ranges, objs))
-        .collect::<Result<_, _>>()?;
-    // Where each database object's entries sit in each database scored (sub-databases
-    // first, the whole one last), to leave a held-out training object's grasps out.
-    let mut placement: Vec<Vec<Option<std::ops::Range<u32>>>> = subsets
-        .iter()
-        .map(|objs| {
-            let mut at = vec![None; total];
-            let mut start = 0u32;
-            for &o in objs {
-                let len = ranges[o].end - ranges[o].start;
-                at[o] = Some(start..start + len);
-                start += len;
-            }
-            at
-        })
-        .collect();
-    placement.push(ranges.iter().cloned().map(Some).collect());
-    let mut matchers: Vec<Matcher<'_>> = subs
-        .iter()
-        .map(|g| Matcher::new(g.view(), config.clone(), &gripper))
-        .collect::<Result<_, _>>()?;
-    matchers.push(Matcher::new(view.clone(), config.clone(), &gripper)?);
-    let mut db_objects = counts.clone();
-    db_objects.push(total);
-    let baseline = Baseline::new(&spec, &gripper);
-
-    let mut trials = Vec::new();
-    let mut empty_scenes = Vec::new();
+) -> Result<Scenes, ExperimentError> {
+    let baseline = Baseline::new(spec, gripper);
+    let mut out = Scenes::default();
     let mut scene = 0u32;
     for (o, object) in objects.iter().enumerate() {
         let table_from_object = match stable_poses(&object.mesh, 3, 0.05)?.first() {
@@ -396,10 +432,10 @@ pub fn generalisation(
                 seed: scene_seed,
                 ..PlanParams::default()
             };
-            let mut planned: Vec<Pose> = match candidates(&obs, &spec, &gripper, &plan_params) {
+            let mut planned: Vec<Pose> = match candidates(&obs, spec, gripper, &plan_params) {
                 Ok(c) => c.grasps.into_iter().map(|(_, p)| p).collect(),
                 Err(e) => {
-                    empty_scenes.push((object.name.clone(), e.to_string()));
+                    out.empty_scenes.push((object.name.clone(), e.to_string()));
                     Vec::new()
                 }
             };
@@ -419,73 +455,187 @@ pub fn generalisation(
                     grasps.push((Kind::Random, p));
                 }
             }
-            let scored: Vec<Trial> = grasps
+            let queries: Vec<SceneQuery> = grasps
                 .par_iter()
                 .enumerate()
                 .map(|(i, &(kind, pose))| {
-                    let grid = obs.extract(&pose, &spec);
+                    let grid = obs.extract(&pose, spec);
                     let base = baseline.score(&grid);
                     let known = grid.known_fraction();
-                    let q = Pyramid::from_finest(&spec, grid)?;
-                    let scores = matchers
-                        .iter()
-                        .zip(&db_objects)
-                        .zip(&placement)
-                        .map(|((m, &n), at)| {
-                            let left_out = object
-                                .held_out
-                                .and_then(|h| at.get(h).cloned().flatten())
-                                .unwrap_or(0..0);
-                            let e = m.evaluate_excluding(&q, MatchMode::Pruned, left_out)?;
-                            Ok(GraspScore {
-                                db_objects: n,
-                                matching: e.score,
-                                status: e.status,
-                                hybrid: graspmatch_core::hybrid_score(e.score, base),
-                            })
-                        })
-                        .collect::<Result<Vec<_>, ExperimentError>>()?;
-                    let label = label_grasp(
-                        &physical,
-                        &gripper,
-                        &pose,
-                        &physics.trial,
-                        scene_seed.wrapping_mul(31).wrapping_add(i as u64),
-                    );
-                    let calibrated = calibration.zip(scores.last()).map(|(c, s)| {
-                        c.probability(&graspmatch_core::Features {
-                            matching: s.matching,
-                            baseline: base,
-                            known_fraction: known,
-                        })
-                    });
-                    Ok(Trial {
-                        calibrated,
+                    let pyramid = Pyramid::from_finest(spec, grid)?;
+                    let (held, ran) = match truth.and_then(|t| t.get(scene, &pose)) {
+                        Some(known) => known,
+                        None => {
+                            let label = label_grasp(
+                                &physical,
+                                gripper,
+                                &pose,
+                                &physics.trial,
+                                scene_seed.wrapping_mul(31).wrapping_add(i as u64),
+                            );
+                            (label.success(), label.not_run.is_none())
+                        }
+                    };
+                    Ok(SceneQuery {
                         object: o as u32,
                         family: object.family.clone(),
+                        held_out: object.held_out,
                         scene,
                         kind,
-                        pose: (pose.translation.to_array(), pose.rotation.to_array()),
-                        held: label.success(),
-                        ran: label.not_run.is_none(),
+                        pose,
+                        held,
+                        ran,
                         baseline: base,
                         known_fraction: known,
-                        scores,
+                        pyramid,
                     })
                 })
                 .collect::<Result<_, ExperimentError>>()?;
-            trials.extend(scored);
+            out.queries.extend(queries);
             scene += 1;
             progress();
         }
     }
+    out.scenes = scene as usize;
+    Ok(out)
+}
+
+/// Scores `scenes` against `db`'s label set `labels` with `config`: against the whole
+/// database and against sub-databases of `object_counts` objects; with the calibrated
+/// probability when `calibration` is given.
+pub fn score_scenes(
+    db: &Database,
+    labels: graspmatch_db::LabelSet,
+    config: &MatchConfig,
+    scenes: &Scenes,
+    object_counts: &[usize],
+    seed: u64,
+    calibration: Option<&graspmatch_core::Calibration>,
+) -> Result<Outcome, ExperimentError> {
+    let view = db.view_for(labels)?;
+    let gripper: Gripper = db.metadata().gripper.clone();
+    let ranges = object_ranges(db)?;
+    let total = ranges.len();
+    // The databases: sub-databases of fewer objects, then the whole one.
+    let mut counts: Vec<usize> = object_counts
+        .iter()
+        .copied()
+        .filter(|&c| c > 0 && c < total)
+        .collect();
+    counts.sort_unstable();
+    counts.dedup();
+    let subsets: Vec<Vec<usize>> = counts
+        .iter()
+        .map(|&c| object_subset(total, c, seed))
+        .collect();
+    let subs: Vec<GridDatabase> = subsets
+        .iter()
+        .map(|objs| sub_database(&view, &ranges, objs))
+        .collect::<Result<_, _>>()?;
+    // Where each database object's entries sit in each database scored (sub-databases
+    // first, the whole one last), to leave a held-out training object's grasps out.
+    let mut placement: Vec<Vec<Option<std::ops::Range<u32>>>> = subsets
+        .iter()
+        .map(|objs| {
+            let mut at = vec![None; total];
+            let mut start = 0u32;
+            for &o in objs {
+                let len = ranges[o].end - ranges[o].start;
+                at[o] = Some(start..start + len);
+                start += len;
+            }
+            at
+        })
+        .collect();
+    placement.push(ranges.iter().cloned().map(Some).collect());
+    let mut matchers: Vec<Matcher<'_>> = subs
+        .iter()
+        .map(|g| Matcher::new(g.view(), config.clone(), &gripper))
+        .collect::<Result<_, _>>()?;
+    matchers.push(Matcher::new(view.clone(), config.clone(), &gripper)?);
+    let mut db_objects = counts.clone();
+    db_objects.push(total);
+    let trials = scenes
+        .queries
+        .par_iter()
+        .map(|q| {
+            let scores = matchers
+                .iter()
+                .zip(&db_objects)
+                .zip(&placement)
+                .map(|((m, &n), at)| {
+                    let left_out = q
+                        .held_out
+                        .and_then(|h| at.get(h).cloned().flatten())
+                        .unwrap_or(0..0);
+                    let e = m.evaluate_excluding(&q.pyramid, MatchMode::Pruned, left_out)?;
+                    Ok(GraspScore {
+                        db_objects: n,
+                        matching: e.score,
+                        status: e.status,
+                        hybrid: graspmatch_core::hybrid_score(e.score, q.baseline),
+                    })
+                })
+                .collect::<Result<Vec<_>, ExperimentError>>()?;
+            let calibrated = calibration.zip(scores.last()).map(|(c, s)| {
+                c.probability(&graspmatch_core::Features {
+                    matching: s.matching,
+                    baseline: q.baseline,
+                    known_fraction: q.known_fraction,
+                })
+            });
+            Ok(Trial {
+                calibrated,
+                object: q.object,
+                family: q.family.clone(),
+                scene: q.scene,
+                kind: q.kind,
+                pose: (q.pose.translation.to_array(), q.pose.rotation.to_array()),
+                held: q.held,
+                ran: q.ran,
+                baseline: q.baseline,
+                known_fraction: q.known_fraction,
+                scores,
+            })
+        })
+        .collect::<Result<_, ExperimentError>>()?;
     Ok(Outcome {
         trials,
-        scenes: scene as usize,
-        empty_scenes,
+        scenes: scenes.scenes,
+        empty_scenes: scenes.empty_scenes.clone(),
         db_objects,
         config: config.clone(),
     })
+}
+
+/// Runs the benchmark: every test object of `objects`, `params.views` scenes each, scored
+/// against `db`'s label set `labels` (the database must not hold them; the caller checks)
+/// with `config`, truth by the physics trial with `physics` (or `truth` where it knows the
+/// grasp). `progress` is called once per scene done.
+#[allow(clippy::too_many_arguments)]
+pub fn generalisation(
+    db: &Database,
+    labels: graspmatch_db::LabelSet,
+    config: &MatchConfig,
+    objects: &[TestObject],
+    physics: &PhysicsParams,
+    params: &GeneralisationParams,
+    calibration: Option<&graspmatch_core::Calibration>,
+    truth: Option<&KnownTruth>,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Outcome, ExperimentError> {
+    let spec = db.metadata().spec.clone();
+    let gripper: Gripper = db.metadata().gripper.clone();
+    let scenes = collect_scenes(&spec, &gripper, objects, physics, params, truth, progress)?;
+    score_scenes(
+        db,
+        labels,
+        config,
+        &scenes,
+        &params.object_counts,
+        params.seed,
+        calibration,
+    )
 }
 
 /// Fits a calibration of the probability of holding on `outcome`'s grasps (their scores

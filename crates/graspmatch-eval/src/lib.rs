@@ -13,3 +13,4 @@ pub mod metrics;
 pub mod planning;
 pub mod plots;
 pub mod report;
+pub mod tune;

@@ -663,6 +663,12 @@ pub struct GeneralisationArgs {
     /// running nothing.
     #[arg(long, value_name = "JSON", conflicts_with_all = ["db", "objects"])]
     pub from_json: Option<PathBuf>,
+    /// Take the physics outcomes from a generalisation.json of an earlier run of the same
+    /// scenes (same objects, seed and scene parameters): grasps found there by scene and
+    /// exact pose are not tried again, so a run that changes only the database or the
+    /// matching takes minutes instead of the trials' time.
+    #[arg(long, value_name = "JSON", conflicts_with = "from_json")]
+    pub truth_from: Option<PathBuf>,
     /// Sub-database sizes, in objects (the whole database is always scored too).
     #[arg(long, value_delimiter = ',', default_values_t = vec![10usize, 100, 1000])]
     pub object_counts: Vec<usize>,
@@ -696,6 +702,10 @@ pub struct DefaultDbArgs {
     /// Build again even if the cached database exists.
     #[arg(long)]
     pub rebuild: bool,
+    /// Tune the cell distance and the neighbour vote on the calibration objects before
+    /// fitting (`db calibrate --tune`).
+    #[arg(long)]
+    pub tune: bool,
 }
 
 /// Arguments of `db calibrate`.
@@ -711,6 +721,15 @@ pub struct CalibrateArgs {
     /// The calibrated database to write (a copy of --db with the model in its record).
     #[arg(long)]
     pub out: PathBuf,
+    /// Before fitting, choose the region of the gripper frame that weighs more in the cell
+    /// distance, its weight, the neighbour pool and the neighbour weight on these objects
+    /// (leave-objects-out cross-validation); the database then records the parameters
+    /// chosen, which `evaluate` and `plan` use.
+    #[arg(long)]
+    pub tune: bool,
+    /// Where to write the tuning's report (tuning.md, tuning.json).
+    #[arg(long, requires = "tune")]
+    pub tune_report: Option<PathBuf>,
     /// Scenes, grasps, physics and matching.
     #[command(flatten)]
     pub scenes: SceneArgs,

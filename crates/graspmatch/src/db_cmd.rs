@@ -29,10 +29,7 @@ fn info(db: &Database) -> anyhow::Result<()> {
     let m = db.metadata();
     let view = db.view()?;
     println!("file          {}", db.path().display());
-    println!(
-        "format        graspmatch database v{}",
-        graspmatch_db::FORMAT_VERSION
-    );
+    println!("format        graspmatch database v{}", db.format_version());
     println!("written by    {}", m.written_by);
     println!(
         "entries       {} ({} bytes, {:.0} bytes/entry)",
@@ -59,6 +56,47 @@ fn info(db: &Database) -> anyhow::Result<()> {
             _ => " (quality metric: energy in [0, 10] is good)",
         }
     );
+    let preset = |c: &graspmatch_core::MatchConfig| {
+        graspmatch_core::MatchConfig::preset_names()
+            .iter()
+            .find(|n| graspmatch_core::MatchConfig::preset(n).as_ref() == Some(c))
+            .map_or_else(
+                || "its own parameters".to_string(),
+                |n| format!("preset {n}"),
+            )
+    };
+    match crate::params::load_for_db(
+        &crate::cli::ParamsSource {
+            preset: None,
+            params: None,
+        },
+        db,
+    ) {
+        Ok(c) => {
+            let tuned = m.build.get("tuning").map_or_else(String::new, |t| {
+                format!(
+                    " (tuned: {})",
+                    t.get("setting").and_then(|v| v.as_str()).unwrap_or("?")
+                )
+            });
+            println!("matching      {}{tuned}", preset(&c));
+        }
+        Err(e) => println!("matching      unreadable: {e}"),
+    }
+    match crate::params::calibration_for_db(db) {
+        Ok(Some(c)) => println!(
+            "calibration   fitted on {} grasps: p = sigmoid({:.3}{})",
+            c.fitted_on,
+            c.bias,
+            c.features
+                .iter()
+                .zip(&c.weights)
+                .map(|(f, w)| format!(" {w:+.3} {f:?}"))
+                .collect::<String>()
+        ),
+        Ok(None) => println!("calibration   none (graspmatch db calibrate)"),
+        Err(e) => println!("calibration   unreadable: {e}"),
+    }
     let mut held = vec![0usize; m.sources.len()];
     let mut rows = vec![(0usize, 0usize, 0usize); m.sources.len()];
     for e in 0..db.len() {
@@ -307,6 +345,8 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
         db: raw.clone(),
         objects: calibration_objects,
         out: path.clone(),
+        tune: a.tune,
+        tune_report: None,
         scenes: crate::cli::SceneArgs {
             scale: 1.0,
             views: 2,

@@ -124,18 +124,21 @@ pub fn test_objects(
     Ok(objects)
 }
 
-/// The benchmark's scenes on `paths` against `db`: meshes checked by digest against the
-/// database's sources (`held` says which way), scanned, tried in physics and scored.
-pub fn benchmark_scenes(
+/// The benchmark's scenes on `paths` for `db`: meshes checked by digest against the
+/// database's sources (`held` says which way), scanned and tried in physics (skipping the
+/// grasps `truth` knows), not yet matched; with the benchmark's parameters.
+pub fn collect_scenes(
     db: &Database,
     paths: &[PathBuf],
     held: Held,
     object_counts: &[usize],
     a: &crate::cli::SceneArgs,
-    calibration: Option<&graspmatch_core::Calibration>,
-) -> anyhow::Result<graspmatch_eval::generalisation::Outcome> {
+    truth: Option<&graspmatch_eval::generalisation::KnownTruth>,
+) -> anyhow::Result<(
+    graspmatch_eval::generalisation::Scenes,
+    graspmatch_eval::generalisation::GeneralisationParams,
+)> {
     use graspmatch_eval::generalisation::GeneralisationParams;
-    let matcher = crate::evaluate::open_matcher(db, &a.source, a.match_labels.set(), None)?;
     let physics = crate::physics_labels::load_params(&a.physics)?;
     let noise = crate::scan_cmd::noise_model(&a.noise)?;
     let objects = test_objects(Some(db), paths, held, a.scale)?;
@@ -149,18 +152,41 @@ pub fn benchmark_scenes(
         object_counts: object_counts.to_vec(),
     };
     let bar = crate::progress::bar((objects.len() * a.views.max(1)) as u64, "scenes");
-    let outcome = graspmatch_eval::generalisation::generalisation(
-        db,
-        a.match_labels.set(),
-        matcher.config(),
+    let scenes = graspmatch_eval::generalisation::collect_scenes(
+        &db.metadata().spec,
+        &db.metadata().gripper,
         &objects,
         &physics,
         &params,
-        calibration,
+        truth,
         &|| bar.inc(1),
     )?;
     bar.finish_and_clear();
-    Ok(outcome)
+    Ok((scenes, params))
+}
+
+/// The benchmark's scenes on `paths` against `db` (see [`collect_scenes`]), scored with the
+/// parameters `a` names (else the database's).
+pub fn benchmark_scenes(
+    db: &Database,
+    paths: &[PathBuf],
+    held: Held,
+    object_counts: &[usize],
+    a: &crate::cli::SceneArgs,
+    calibration: Option<&graspmatch_core::Calibration>,
+    truth: Option<&graspmatch_eval::generalisation::KnownTruth>,
+) -> anyhow::Result<graspmatch_eval::generalisation::Outcome> {
+    let matcher = crate::evaluate::open_matcher(db, &a.source, a.match_labels.set(), None)?;
+    let (scenes, params) = collect_scenes(db, paths, held, object_counts, a, truth)?;
+    Ok(graspmatch_eval::generalisation::score_scenes(
+        db,
+        a.match_labels.set(),
+        matcher.config(),
+        &scenes,
+        &params.object_counts,
+        params.seed,
+        calibration,
+    )?)
 }
 
 /// `experiment generalisation`: the new-object benchmark.
@@ -179,6 +205,19 @@ pub fn generalisation(a: &crate::cli::GeneralisationArgs) -> anyhow::Result<()> 
     };
     let db = Database::open(db_path)?;
     let calibration = crate::params::calibration_for_db(&db)?;
+    let truth = match &a.truth_from {
+        Some(json) => {
+            let bytes = std::fs::read(json).with_context(|| json.display().to_string())?;
+            let earlier: graspmatch_eval::generalisation::Outcome = serde_json::from_slice(&bytes)
+                .map_err(|e| {
+                    anyhow::anyhow!("{}: not a generalisation report: {e}", json.display())
+                })?;
+            Some(graspmatch_eval::generalisation::KnownTruth::from_trials(
+                &earlier.trials,
+            ))
+        }
+        None => None,
+    };
     let outcome = benchmark_scenes(
         &db,
         &a.objects,
@@ -186,6 +225,7 @@ pub fn generalisation(a: &crate::cli::GeneralisationArgs) -> anyhow::Result<()> 
         &a.object_counts,
         &a.scenes,
         calibration.as_ref(),
+        truth.as_ref(),
     )?;
     let md = graspmatch_eval::generalisation::write_report(&a.out_dir, &outcome)?;
     print!("{md}");
@@ -269,7 +309,59 @@ pub fn plan_experiment(a: &crate::cli::PlanExperimentArgs) -> anyhow::Result<()>
 pub fn calibrate(a: &crate::cli::CalibrateArgs) -> anyhow::Result<()> {
     let db = Database::open(&a.db)?;
     crate::build_db::refuse_overwriting_input(&a.out, std::slice::from_ref(&a.db))?;
-    let outcome = benchmark_scenes(&db, &a.objects, Held::MustBeHeld, &[], &a.scenes, None)?;
+    let matcher =
+        crate::evaluate::open_matcher(&db, &a.scenes.source, a.scenes.match_labels.set(), None)?;
+    let base = matcher.config().clone();
+    drop(matcher);
+    let (scenes, params) = collect_scenes(&db, &a.objects, Held::MustBeHeld, &[], &a.scenes, None)?;
+    let labels = a.scenes.match_labels.set();
+    let tuning = if a.tune {
+        let tp = graspmatch_eval::tune::TuneParams::default();
+        let passes = (tp.regions.len() * tp.inside_weights.len() + 1) as u64;
+        let bar = crate::progress::bar(passes, "matching passes");
+        let t = graspmatch_eval::tune::tune(&db, labels, &base, &scenes, &tp, &|| bar.inc(1))?;
+        bar.finish_and_clear();
+        Some(t)
+    } else {
+        None
+    };
+    let config = tuning
+        .as_ref()
+        .map_or_else(|| base.clone(), |t| t.config.clone());
+    let outcome = graspmatch_eval::generalisation::score_scenes(
+        &db,
+        labels,
+        &config,
+        &scenes,
+        &[],
+        params.seed,
+        None,
+    )?;
+    if let Some(t) = &tuning {
+        let md = graspmatch_eval::tune::markdown(t);
+        print!("{md}");
+        if let Some(dir) = &a.tune_report {
+            out_dir(dir)?;
+            // The chosen setting's figures as the tuning computed them and as matching
+            // with its parameters gives them: the two must agree.
+            let refs: Vec<&graspmatch_eval::generalisation::Trial> =
+                outcome.trials.iter().collect();
+            let matched = graspmatch_eval::generalisation::summarise(
+                &refs,
+                graspmatch_eval::generalisation::Scorer::Matching,
+                0,
+            );
+            let chosen = if t.adopted { t.best } else { 0 };
+            let json = serde_json::json!({
+                "tuning": t,
+                "chosen": chosen,
+                "chosen_auc_all": t.tried[chosen].auc_all,
+                "matched_auc_all": matched.roc_auc,
+            });
+            write_atomic(&dir.join("tuning.json"), &serde_json::to_vec_pretty(&json)?)?;
+            write_atomic(&dir.join("tuning.md"), md.as_bytes())?;
+        }
+    }
     let model = graspmatch_eval::generalisation::fit_calibration(&outcome)
         .with_context(|| a.db.display().to_string())?;
     // The fit's own figures, on the training grasps (an optimistic view).
@@ -300,6 +392,17 @@ pub fn calibrate(a: &crate::cli::CalibrateArgs) -> anyhow::Result<()> {
         build = serde_json::json!({ "parts": build });
     }
     build["calibration"] = serde_json::to_value(&model)?;
+    if let Some(t) = &tuning {
+        build["matching"] = serde_json::to_value(&t.config)?;
+        build["settings_version"] = serde_json::json!(crate::params::SETTINGS_VERSION);
+        build["tuning"] = serde_json::json!({
+            "adopted": t.adopted,
+            "setting": t.tried[if t.adopted { t.best } else { 0 }].label(),
+            "cv_tuned": t.cv_tuned,
+            "cv_base": t.cv_base,
+            "settings_tried": t.tried.len(),
+        });
+    }
     build["calibration_objects"] = serde_json::json!(a.objects.len());
     graspmatch_db::copy_with_build(&db, build, &a.out)?;
     println!(
@@ -816,7 +919,7 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
             params: None,
         },
     };
-    let outcome = benchmark_scenes(&db, &[test], Held::MustBeNew, &[], &scenes, None)?;
+    let outcome = benchmark_scenes(&db, &[test], Held::MustBeNew, &[], &scenes, None, None)?;
     graspmatch_eval::generalisation::write_report(dir, &outcome)?;
     write_reports(
         dir,

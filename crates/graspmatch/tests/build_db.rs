@@ -826,6 +826,91 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let md = std::fs::read_to_string(out.join("generalisation.md")).expect("md");
     assert!(md.contains("calibrated AUC"), "{md}");
+    // The physics outcomes of that run reused: the same truth, no trial run again.
+    let first: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("generalisation.json")).expect("report"))
+            .expect("json");
+    let again = dir("generalisation-again");
+    let o = graspmatch(&[
+        "experiment",
+        "generalisation",
+        "--db",
+        s(&cal),
+        "--objects",
+        s(&test),
+        "--planner",
+        "6",
+        "--perturbed",
+        "2",
+        "--random",
+        "2",
+        "--object-counts",
+        "1",
+        "--preset",
+        "relaxed",
+        "--truth-from",
+        s(&out.join("generalisation.json")),
+        "--out-dir",
+        s(&again),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let second: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(again.join("generalisation.json")).expect("report"))
+            .expect("json");
+    assert_eq!(first["trials"], second["trials"]);
+    // Tuning before the fit: the database records the parameters chosen, and the chosen
+    // setting's AUC as the tuning scored it (from the largest pool) is what matching with
+    // those parameters gives.
+    let tuned = out.join("tuned.gmdb");
+    let report = dir("generalisation-tune");
+    let o = graspmatch(&[
+        "db",
+        "calibrate",
+        "--db",
+        s(&db),
+        "--objects",
+        s(&objects),
+        "--out",
+        s(&tuned),
+        "--planner",
+        "10",
+        "--perturbed",
+        "4",
+        "--random",
+        "4",
+        "--trials",
+        "1",
+        "--views",
+        "2",
+        "--preset",
+        "relaxed",
+        "--tune",
+        "--tune-report",
+        s(&report),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let t: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(report.join("tuning.json")).expect("tuning"))
+            .expect("json");
+    let (a, b) = (
+        t["chosen_auc_all"].as_f64().expect("tuning's AUC"),
+        t["matched_auc_all"].as_f64().expect("matching's AUC"),
+    );
+    assert!((a - b).abs() < 1e-9, "tuning {a} against matching {b}");
+    assert!(
+        t["tuning"]["tried"]
+            .as_array()
+            .is_some_and(|v| v.len() > 100)
+    );
+    let o = graspmatch(&["db", "info", s(&tuned)]);
+    let info = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        info.contains("calibration   fitted on") && info.contains("matching      "),
+        "{info}"
+    );
+    if t["tuning"]["adopted"] == serde_json::json!(true) {
+        assert!(info.contains("(tuned: "), "{info}");
+    }
     // A test object is not a training object.
     let o = graspmatch(&[
         "db",

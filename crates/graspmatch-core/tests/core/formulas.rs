@@ -373,3 +373,52 @@ fn collision_veto_scores_zero_only_for_cells_in_a_finger_or_the_palm() {
         Status::Matched
     );
 }
+
+#[test]
+fn gripper_regions_nest_and_the_matcher_weighs_by_its_region() {
+    use graspmatch_core::{GridSpec, GripperRegion};
+    let spec = GridSpec::zhang2011();
+    let g = Gripper::pr2();
+    let closing = GripperMask::for_region(&spec, &g, GripperRegion::ClosingRegion);
+    let volume = GripperMask::for_region(&spec, &g, GripperRegion::Volume);
+    let grown0 = GripperMask::for_region(&spec, &g, GripperRegion::Grown { margin_m: 0.0 });
+    let grown = GripperMask::for_region(&spec, &g, GripperRegion::Grown { margin_m: 0.01 });
+    assert_eq!(volume, GripperMask::new(&spec, &g));
+    assert_eq!(grown0, volume);
+    for level in 0..spec.level_count() {
+        let cells = spec.levels()[level].pow(3);
+        for i in 0..cells {
+            assert!(!closing.contains(level, i) || volume.contains(level, i));
+            assert!(!volume.contains(level, i) || grown.contains(level, i));
+        }
+    }
+    assert!(closing.count(0) < volume.count(0) && volume.count(0) < grown.count(0));
+    // A cell in the palm (behind the closing region): inside the volume, outside the
+    // closing region; one mismatch there costs 0.9 or 0.1 by the region matched with.
+    let n = spec.finest();
+    let [i, j, k] = spec
+        .cell_of_point(0, [-0.04, 0.0, 0.0])
+        .expect("in the cube");
+    let mut q = TriGrid::unknown(n);
+    let palm = q.index(i, j, k);
+    assert!(volume.contains(0, palm) && !closing.contains(0, palm));
+    let mut e = TriGrid::unknown(n);
+    q.set_linear(palm, Cell::Occupied);
+    e.set_linear(palm, Cell::Empty);
+    let mut db = GridDatabase::new(spec.clone());
+    db.push(&Pyramid::from_finest(&spec, e).expect("shape"), 1.0)
+        .expect("push");
+    let qp = Pyramid::from_finest(&spec, q).expect("shape");
+    for (region, want) in [
+        (GripperRegion::Volume, 0.9),
+        (GripperRegion::ClosingRegion, 0.1),
+    ] {
+        let config = MatchConfig {
+            gripper_region: region,
+            ..MatchConfig::zhang2011()
+        };
+        let m = Matcher::new(db.view(), config, &g).expect("matcher");
+        let b = m.level_distance(&qp, 0, 0);
+        assert!((b - want).abs() < 1e-12, "{region:?}: b = {b}");
+    }
+}
