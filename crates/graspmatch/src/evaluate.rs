@@ -1,102 +1,11 @@
 //! `graspmatch evaluate`: grasps in, one score per grasp out.
 
 use anyhow::bail;
-use graspmatch_core::{Evaluation, GridSpec, MatchMode, Matcher, Pyramid};
+use graspmatch_core::{MatchMode, Matcher};
 use graspmatch_db::Database;
-use graspmatch_sensor::Observations;
-use rayon::prelude::*;
 
-use crate::cli::{EvaluateArgs, ModeArg, ScoreArg};
-use crate::grasps_io::{Grasp, ScoreRecord, ScoresFile, read_grasps, write_json_out};
-
-/// The grid pyramid of each grasp, extracted from `obs`, in parallel.
-pub fn pyramids(
-    obs: &Observations,
-    grasps: &[Grasp],
-    spec: &GridSpec,
-) -> anyhow::Result<Vec<Pyramid>> {
-    grasps
-        .par_iter()
-        .map(|g| Ok(Pyramid::from_finest(spec, obs.extract(&g.pose, spec))?))
-        .collect()
-}
-
-/// Scores of `grasps` from `obs` with `matcher`, and the baseline's score of each grid.
-pub fn score(
-    obs: &Observations,
-    grasps: &[Grasp],
-    matcher: &Matcher<'_>,
-    gripper: &graspmatch_core::Gripper,
-    mode: MatchMode,
-) -> anyhow::Result<(Vec<Evaluation>, Vec<f64>)> {
-    let spec = matcher.database().spec().clone();
-    let p = pyramids(obs, grasps, &spec)?;
-    let baseline = graspmatch_core::Baseline::new(&spec, gripper);
-    let base = p.iter().map(|q| baseline.score(q.finest())).collect();
-    Ok((matcher.evaluate_many(&p, mode)?, base))
-}
-
-/// What a scores file's `score` is.
-#[derive(Debug, Clone)]
-pub enum Written {
-    /// The graspable feature score.
-    Matching,
-    /// The mean of it and the baseline's.
-    Hybrid,
-    /// The calibrated probability of holding.
-    Probability(graspmatch_core::Calibration),
-}
-
-impl Written {
-    /// What `score` names for `db` (its calibration read when asked for).
-    pub fn for_db(score: ScoreArg, db: &Database) -> anyhow::Result<Self> {
-        Ok(match score {
-            ScoreArg::Matching => Written::Matching,
-            ScoreArg::Hybrid => Written::Hybrid,
-            ScoreArg::Probability => match crate::params::calibration_for_db(db)? {
-                Some(c) => Written::Probability(c),
-                None => bail!("{}: not calibrated", db.path().display()),
-            },
-        })
-    }
-
-    /// The score of evaluation `e` whose baseline score is `b`.
-    pub fn of(&self, e: &Evaluation, b: f64) -> f64 {
-        match self {
-            Written::Matching => e.score,
-            Written::Hybrid => graspmatch_core::hybrid_score(e.score, b),
-            Written::Probability(c) => c.probability(&graspmatch_core::Features {
-                matching: e.score,
-                baseline: b,
-                known_fraction: e.known_fraction,
-            }),
-        }
-    }
-}
-
-/// The scores file of `evals` and the baseline scores `base`, each `score` as `written`.
-pub fn scores_file(
-    grasps: &[Grasp],
-    evals: &[Evaluation],
-    base: &[f64],
-    written: &Written,
-) -> ScoresFile {
-    ScoresFile {
-        scores: grasps
-            .iter()
-            .zip(evals)
-            .zip(base)
-            .map(|((g, e), &b)| ScoreRecord {
-                id: g.id.clone(),
-                score: written.of(e, b),
-                baseline: Some(b),
-                status: e.status,
-                known_fraction: e.known_fraction,
-                neighbours: e.neighbours.len(),
-            })
-            .collect(),
-    }
-}
+use crate::cli::{EvaluateArgs, ModeArg};
+use crate::grasps_io::{ScoreRecord, ScoresFile, read_grasps, write_json_out};
 
 /// Opens `db` and makes a matcher with the parameters `source` names (or the database's)
 /// and the label set `labels`, refusing a gripper other than `gripper` when one is asked for.
@@ -133,29 +42,51 @@ pub fn open_matcher<'a>(
     Ok(Matcher::new(db.view_for(labels)?, config, &meta.gripper)?)
 }
 
-/// Runs `evaluate`.
+/// Runs `evaluate`: the pipeline's [`graspmatch_pipeline::Evaluator`] on the grasps file
+/// and the sensor data, the scores file written.
 pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
+    use graspmatch_pipeline::{Evaluator, EvaluatorOptions};
     let db = Database::open(&crate::db_cmd::resolve_db(args.db.as_deref())?)?;
-    let matcher = open_matcher(
-        &db,
-        &args.source,
-        args.match_labels.set(),
-        args.gripper.as_deref(),
+    let config = if args.source.params.is_some() || args.source.preset.is_some() {
+        Some(crate::params::load(&args.source)?)
+    } else {
+        None
+    };
+    let gripper = args
+        .gripper
+        .as_deref()
+        .map(crate::gripper_arg::load)
+        .transpose()?;
+    let evaluator = Evaluator::new(
+        std::sync::Arc::new(db),
+        EvaluatorOptions {
+            config,
+            score: args.score.map(Into::into),
+            labels: args.match_labels.set(),
+            gripper,
+            mode: match args.mode {
+                ModeArg::Pruned => MatchMode::Pruned,
+                ModeArg::Exhaustive => MatchMode::Exhaustive,
+            },
+        },
     )?;
     let grasps = read_grasps(&args.grasps)?;
     let obs = args.sensor.load()?;
-    let mode = match args.mode {
-        ModeArg::Pruned => MatchMode::Pruned,
-        ModeArg::Exhaustive => MatchMode::Exhaustive,
+    let poses: Vec<_> = grasps.iter().map(|g| g.pose).collect();
+    let results = evaluator.evaluate(&obs, &poses)?;
+    let file = ScoresFile {
+        scores: grasps
+            .iter()
+            .zip(&results)
+            .map(|(g, r)| ScoreRecord {
+                id: g.id.clone(),
+                score: r.score,
+                baseline: Some(r.baseline),
+                status: r.status,
+                known_fraction: r.known_fraction,
+                neighbours: r.neighbours.len(),
+            })
+            .collect(),
     };
-    let (evals, base) = score(&obs, &grasps, &matcher, &db.metadata().gripper, mode)?;
-    write_json_out(
-        args.out.as_deref(),
-        &scores_file(
-            &grasps,
-            &evals,
-            &base,
-            &Written::for_db(crate::params::score_for_db(args.score, &db)?, &db)?,
-        ),
-    )
+    write_json_out(args.out.as_deref(), &file)
 }

@@ -55,15 +55,12 @@ pub fn print(args: ParamsArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Version of the settings a database records (`build.settings_version`): 2 since the
-/// defaults became the new-object benchmark's best; databases without it recorded
-/// `zhang2011` because it was the default then, not because it was asked for.
-pub const SETTINGS_VERSION: u64 = 2;
+pub use graspmatch_pipeline::settings::SETTINGS_VERSION;
 
 /// The parameters for matching against `db`: those `source` names when it names any, else
-/// the ones the database records (version 2 on), else [`graspmatch_core::DEFAULT_PRESET`].
-/// An older database's record is used only when it differs from the then-default
-/// `zhang2011`. A record that cannot be read is an error naming the database.
+/// the ones the database records (version 2 on), else [`graspmatch_core::DEFAULT_PRESET`]
+/// (`graspmatch_pipeline::settings::config_for_db`). A record that cannot be read is an
+/// error naming the database.
 pub fn load_for_db(
     source: &ParamsSource,
     db: &graspmatch_db::Database,
@@ -71,28 +68,7 @@ pub fn load_for_db(
     if source.params.is_some() || source.preset.is_some() {
         return load(source);
     }
-    let build = &db.metadata().build;
-    let Some(recorded) = build.get("matching") else {
-        return load(source);
-    };
-    let config = serde_json::from_value::<MatchConfig>(recorded.clone())
-        .map_err(anyhow::Error::from)
-        .and_then(|c| Ok(c.validated()?))
-        .map_err(|e| {
-            anyhow::anyhow!(
-                "{}: the matching parameters it records cannot be used ({e}); name a --preset",
-                db.path().display()
-            )
-        })?;
-    let version = build
-        .get("settings_version")
-        .and_then(|v| v.as_u64())
-        .unwrap_or(1);
-    if version >= SETTINGS_VERSION || config != MatchConfig::zhang2011().validated()? {
-        Ok(config)
-    } else {
-        load(source)
-    }
+    Ok(graspmatch_pipeline::settings::config_for_db(db, None)?)
 }
 
 /// The calibration `db` records (`db calibrate`), if any; one that cannot be read is an
@@ -100,47 +76,36 @@ pub fn load_for_db(
 pub fn calibration_for_db(
     db: &graspmatch_db::Database,
 ) -> anyhow::Result<Option<graspmatch_core::Calibration>> {
-    let Some(v) = db.metadata().build.get("calibration") else {
-        return Ok(None);
-    };
-    serde_json::from_value::<graspmatch_core::Calibration>(v.clone())
-        .map_err(anyhow::Error::from)
-        .and_then(|c| Ok(c.validated()?))
-        .map(Some)
-        .map_err(|e| {
-            anyhow::anyhow!(
-                "{}: the calibration it records cannot be used ({e})",
-                db.path().display()
-            )
-        })
+    Ok(graspmatch_pipeline::settings::calibration_for_db(db)?)
+}
+
+impl From<crate::cli::ScoreArg> for graspmatch_pipeline::ScoreKind {
+    fn from(a: crate::cli::ScoreArg) -> Self {
+        use crate::cli::ScoreArg;
+        match a {
+            ScoreArg::Matching => Self::Matching,
+            ScoreArg::Hybrid => Self::Hybrid,
+            ScoreArg::Probability => Self::Probability,
+        }
+    }
 }
 
 /// The score to write or rank by: `arg` when given, else the one `db` records, else the
-/// calibrated probability when `db` holds a calibration, else the hybrid (the best
-/// uncalibrated score on the new-object benchmark). Asking for the probability of a
-/// database without a calibration is an error.
+/// calibrated probability when `db` holds a calibration, else the hybrid
+/// (`graspmatch_pipeline::settings::score_for_db`).
 pub fn score_for_db(
     arg: Option<crate::cli::ScoreArg>,
     db: &graspmatch_db::Database,
 ) -> anyhow::Result<crate::cli::ScoreArg> {
     use crate::cli::ScoreArg;
-    let calibrated = calibration_for_db(db)?.is_some();
-    let score =
-        arg.unwrap_or_else(
-            || match db.metadata().build.get("score").and_then(|v| v.as_str()) {
-                Some("matching") => ScoreArg::Matching,
-                Some("hybrid") if !calibrated => ScoreArg::Hybrid,
-                _ if calibrated => ScoreArg::Probability,
-                _ => ScoreArg::Hybrid,
-            },
-        );
-    if score == ScoreArg::Probability && !calibrated {
-        anyhow::bail!(
-            "{}: --score probability needs a calibrated database (graspmatch db calibrate)",
-            db.path().display()
-        );
-    }
-    Ok(score)
+    use graspmatch_pipeline::ScoreKind;
+    Ok(
+        match graspmatch_pipeline::settings::score_for_db(arg.map(Into::into), db)? {
+            ScoreKind::Matching => ScoreArg::Matching,
+            ScoreKind::Hybrid => ScoreArg::Hybrid,
+            ScoreKind::Probability => ScoreArg::Probability,
+        },
+    )
 }
 
 #[cfg(test)]

@@ -1,0 +1,21 @@
+//! The pipelines' error type.
+
+use thiserror::Error;
+
+/// Why a pipeline failed. Every message is one line that names the file or the value at
+/// fault.
+#[derive(Debug, Error)]
+pub enum PipelineError {
+    /// A database could not be read.
+    #[error(transparent)]
+    Db(#[from] graspmatch_db::DbError),
+    /// The matching core refused its input.
+    #[error(transparent)]
+    Core(#[from] graspmatch_core::CoreError),
+    /// Sensor input could not be used.
+    #[error(transparent)]
+    Sensor(#[from] graspmatch_sensor::SensorError),
+    /// A value given (a preset, a score, a grasp) cannot be used.
+    #[error("{0}")]
+    Invalid(String),
+}

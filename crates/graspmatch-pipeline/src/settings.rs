@@ -1,0 +1,186 @@
+//! The settings a database records and the ones a caller asks for: matching parameters,
+//! the calibration, and which score to report.
+
+use graspmatch_core::{Calibration, Evaluation, MatchConfig};
+use graspmatch_db::Database;
+use serde::{Deserialize, Serialize};
+
+use crate::PipelineError;
+
+/// Version of the settings a database records (`build.settings_version`): 2 since the
+/// defaults became the new-object benchmark's best; databases without it recorded
+/// `zhang2011` because it was the default then, not because it was asked for.
+pub const SETTINGS_VERSION: u64 = 2;
+
+/// The validated parameters of the preset `name`.
+pub fn preset(name: &str) -> Result<MatchConfig, PipelineError> {
+    match MatchConfig::preset(name) {
+        Some(c) => Ok(c.validated()?),
+        None => Err(PipelineError::Invalid(format!(
+            "unknown preset '{name}' (known: {})",
+            MatchConfig::preset_names().join(", ")
+        ))),
+    }
+}
+
+/// The matching parameters `db` records, when it records any that count: version 2 on,
+/// or an older record that differs from the then-default `zhang2011`. A record that
+/// cannot be read is an error naming the database.
+pub fn recorded_config(db: &Database) -> Result<Option<MatchConfig>, PipelineError> {
+    let build = &db.metadata().build;
+    let Some(recorded) = build.get("matching") else {
+        return Ok(None);
+    };
+    let config = serde_json::from_value::<MatchConfig>(recorded.clone())
+        .map_err(|e| e.to_string())
+        .and_then(|c| c.validated().map_err(|e| e.to_string()))
+        .map_err(|e| {
+            PipelineError::Invalid(format!(
+                "{}: the matching parameters it records cannot be used ({e}); name a --preset",
+                db.path().display()
+            ))
+        })?;
+    let version = build
+        .get("settings_version")
+        .and_then(|v| v.as_u64())
+        .unwrap_or(1);
+    Ok(
+        (version >= SETTINGS_VERSION || config != MatchConfig::zhang2011().validated()?)
+            .then_some(config),
+    )
+}
+
+/// The parameters to match `db` with: `explicit` when given (validated), else the ones it
+/// records ([`recorded_config`]), else [`graspmatch_core::DEFAULT_PRESET`].
+pub fn config_for_db(
+    db: &Database,
+    explicit: Option<MatchConfig>,
+) -> Result<MatchConfig, PipelineError> {
+    match explicit {
+        Some(c) => Ok(c.validated()?),
+        None => match recorded_config(db)? {
+            Some(c) => Ok(c),
+            None => preset(graspmatch_core::DEFAULT_PRESET),
+        },
+    }
+}
+
+/// The calibration `db` records (`db calibrate`), if any; one that cannot be read is an
+/// error naming the database.
+pub fn calibration_for_db(db: &Database) -> Result<Option<Calibration>, PipelineError> {
+    let Some(v) = db.metadata().build.get("calibration") else {
+        return Ok(None);
+    };
+    serde_json::from_value::<Calibration>(v.clone())
+        .map_err(|e| e.to_string())
+        .and_then(|c| c.validated().map_err(|e| e.to_string()))
+        .map(Some)
+        .map_err(|e| {
+            PipelineError::Invalid(format!(
+                "{}: the calibration it records cannot be used ({e})",
+                db.path().display()
+            ))
+        })
+}
+
+/// Which score a grasp is given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ScoreKind {
+    /// The graspable feature score.
+    Matching,
+    /// The mean of it and the database-free baseline's.
+    Hybrid,
+    /// The calibrated probability that the grasp holds (calibrated databases).
+    Probability,
+}
+
+impl ScoreKind {
+    /// The kind named `name` (`matching`, `hybrid`, `probability`).
+    pub fn parse(name: &str) -> Result<Self, PipelineError> {
+        match name {
+            "matching" => Ok(Self::Matching),
+            "hybrid" => Ok(Self::Hybrid),
+            "probability" => Ok(Self::Probability),
+            _ => Err(PipelineError::Invalid(format!(
+                "unknown score '{name}' (known: matching, hybrid, probability)"
+            ))),
+        }
+    }
+}
+
+/// The score to write or rank by: `asked` when given, else the one `db` records, else the
+/// calibrated probability when `db` holds a calibration, else the hybrid (the best
+/// uncalibrated score on the new-object benchmark). Asking for the probability of a
+/// database without a calibration is an error.
+pub fn score_for_db(asked: Option<ScoreKind>, db: &Database) -> Result<ScoreKind, PipelineError> {
+    let calibrated = calibration_for_db(db)?.is_some();
+    let score =
+        asked.unwrap_or_else(
+            || match db.metadata().build.get("score").and_then(|v| v.as_str()) {
+                Some("matching") => ScoreKind::Matching,
+                Some("hybrid") if !calibrated => ScoreKind::Hybrid,
+                _ if calibrated => ScoreKind::Probability,
+                _ => ScoreKind::Hybrid,
+            },
+        );
+    if score == ScoreKind::Probability && !calibrated {
+        return Err(PipelineError::Invalid(format!(
+            "{}: --score probability needs a calibrated database (graspmatch db calibrate)",
+            db.path().display()
+        )));
+    }
+    Ok(score)
+}
+
+/// How an evaluation and its baseline score become the reported score.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ScoreRule {
+    /// The graspable feature score.
+    Matching,
+    /// The mean of it and the baseline's.
+    Hybrid,
+    /// The calibrated probability of holding.
+    Probability(Calibration),
+}
+
+impl ScoreRule {
+    /// The rule for `kind` on `db` (its calibration read when asked for).
+    pub fn for_db(kind: ScoreKind, db: &Database) -> Result<Self, PipelineError> {
+        Ok(match kind {
+            ScoreKind::Matching => ScoreRule::Matching,
+            ScoreKind::Hybrid => ScoreRule::Hybrid,
+            ScoreKind::Probability => match calibration_for_db(db)? {
+                Some(c) => ScoreRule::Probability(c),
+                None => {
+                    return Err(PipelineError::Invalid(format!(
+                        "{}: not calibrated",
+                        db.path().display()
+                    )));
+                }
+            },
+        })
+    }
+
+    /// Which score this is.
+    pub fn kind(&self) -> ScoreKind {
+        match self {
+            ScoreRule::Matching => ScoreKind::Matching,
+            ScoreRule::Hybrid => ScoreKind::Hybrid,
+            ScoreRule::Probability(_) => ScoreKind::Probability,
+        }
+    }
+
+    /// The score of evaluation `e` whose baseline score is `baseline`, in [0, 1].
+    pub fn of(&self, e: &Evaluation, baseline: f64) -> f64 {
+        match self {
+            ScoreRule::Matching => e.score,
+            ScoreRule::Hybrid => graspmatch_core::hybrid_score(e.score, baseline),
+            ScoreRule::Probability(c) => c.probability(&graspmatch_core::Features {
+                matching: e.score,
+                baseline,
+                known_fraction: e.known_fraction,
+            }),
+        }
+    }
+}
