@@ -2,7 +2,8 @@
 //!
 //! graspmatch's pipelines as library functions, for the CLI, the Python package and any
 //! Rust program: which settings a database records and which the caller asks for
-//! ([`settings`]), and evaluating grasps from observations ([`evaluate`]). No printing,
+//! ([`settings`]), evaluating grasps from observations ([`evaluate`]) and planning grasps
+//! on a scene ([`plan`]). No printing,
 //! no progress bars, no process exit: errors are [`PipelineError`]s whose messages are one
 //! line naming the file or value at fault.
 //!
@@ -26,8 +27,10 @@
 
 pub mod error;
 pub mod evaluate;
+pub mod plan;
 pub mod settings;
 
 pub use error::PipelineError;
 pub use evaluate::{Evaluator, EvaluatorOptions, GraspResult};
+pub use plan::{PlanOrPipeline, plan_params};
 pub use settings::{ScoreKind, ScoreRule};

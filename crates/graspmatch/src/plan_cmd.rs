@@ -2,7 +2,7 @@
 
 use anyhow::{Context, bail};
 use graspmatch_db::Database;
-use graspmatch_plan::{PlanError, PlanParams, PlanScore, plan};
+use graspmatch_plan::{PlanError, PlanParams, plan};
 use graspmatch_render::{RenderOptions, render_grid, side_by_side, write_png};
 use graspmatch_sensor::PoseJson;
 
@@ -30,26 +30,8 @@ pub fn plan_params(
     candidates: usize,
     top: usize,
 ) -> anyhow::Result<PlanParams> {
-    let score = match crate::params::score_for_db(score, db)? {
-        crate::cli::ScoreArg::Matching => PlanScore::Matching,
-        crate::cli::ScoreArg::Hybrid => PlanScore::Hybrid,
-        crate::cli::ScoreArg::Probability => PlanScore::Probability,
-    };
-    let calibration = crate::params::calibration_for_db(db)?;
-    // Only a calibrated probability has a threshold that means the same on every database.
-    let min_score = if score == PlanScore::Probability && calibration.is_some() {
-        graspmatch_plan::DEFAULT_MIN_PROBABILITY
-    } else {
-        0.0
-    };
-    Ok(PlanParams {
-        top_k: top,
-        candidates,
-        score,
-        calibration,
-        min_score,
-        ..PlanParams::default()
-    })
+    let kind = crate::params::score_for_db(score, db)?.into();
+    Ok(graspmatch_pipeline::plan_params(db, kind, candidates, top)?)
 }
 
 /// Runs `plan`.

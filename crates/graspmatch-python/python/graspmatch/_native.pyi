@@ -1,0 +1,74 @@
+"""Type stubs of graspmatch's native module."""
+
+from os import PathLike
+from typing import Any, Dict, List, Optional, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+_Path = Union[str, PathLike]
+_Array = npt.ArrayLike
+
+__version__: str
+
+class Database:
+    """A graspmatch database file, memory-mapped and checked on opening."""
+
+    def __init__(self, path: _Path) -> None: ...
+    @staticmethod
+    def open(path: _Path) -> "Database": ...
+    def __len__(self) -> int: ...
+    @property
+    def path(self) -> str: ...
+    def info(self) -> Dict[str, Any]:
+        """path, format_version, entries, side_m, levels, gripper, label_kind, objects,
+        matching (JSON text), calibrated."""
+        ...
+
+class Evaluator:
+    """Scores grasps against a database with settled settings."""
+
+    def __init__(
+        self,
+        db: Union[Database, _Path],
+        preset: Optional[str] = None,
+        score: Optional[str] = None,
+        labels: str = "stored",
+        mode: str = "pruned",
+    ) -> None: ...
+    @property
+    def config(self) -> str: ...
+    @property
+    def score_kind(self) -> str: ...
+    def evaluate(
+        self,
+        grasps: _Array,
+        *,
+        points: Optional[_Array] = None,
+        viewpoint: Optional[_Array] = None,
+        depth: Optional[_Array] = None,
+        intrinsics: Optional[_Array] = None,
+        camera_pose: Optional[_Array] = None,
+    ) -> Dict[str, Union[npt.NDArray[np.float64], npt.NDArray[np.int64], List[str]]]:
+        """score, matching, baseline, known_fraction (float64), status (list of str),
+        neighbours (int64), one per grasp."""
+        ...
+
+def extract_grid(
+    grasp: _Array,
+    *,
+    points: Optional[_Array] = None,
+    viewpoint: Optional[_Array] = None,
+    depth: Optional[_Array] = None,
+    intrinsics: Optional[_Array] = None,
+    camera_pose: Optional[_Array] = None,
+    cells: int = 40,
+    side_m: float = 0.12,
+) -> npt.NDArray[np.int8]:
+    """(n, n, n) int8: 1 occupied, 0 empty, -1 unknown, indexed [i, j, k] along the
+    gripper's x, y, z."""
+    ...
+
+def read_cloud(path: _Path) -> Tuple[npt.NDArray[np.float64], Optional[List[float]]]:
+    """(points (N, 3), viewpoint or None) of a PCD or PLY file."""
+    ...

@@ -1,0 +1,530 @@
+//! # graspmatch-python
+//!
+//! The `graspmatch` Python package's native module (`graspmatch._native`), on the library
+//! pipelines of `graspmatch-pipeline`: the same settings, the same scores as the CLI.
+//! Arrays in and out are numpy arrays; poses are `(M, 7)` rows `[x, y, z, qx, qy, qz, qw]`
+//! or `(M, 4, 4)` matrices of `world_from_gripper` in the INTERFACE.md gripper frame (x
+//! the approach, y the closing axis). Work runs without the GIL. Bad input raises
+//! `ValueError` (a missing or unreadable file `OSError`) with the CLI's one-line message.
+//!
+//! Built with maturin (`pip install crates/graspmatch-python`); see README "Python".
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use graspmatch_core::{GridSpec, MatchMode, Status};
+use graspmatch_db::{Database, LabelSet};
+use graspmatch_pipeline::{Evaluator, EvaluatorOptions, PipelineError, ScoreKind};
+use graspmatch_sensor::{Observations, View};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyOSError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+mod convert;
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+fn pipeline_error(e: PipelineError) -> PyErr {
+    match e {
+        PipelineError::Db(graspmatch_db::DbError::Io { .. })
+        | PipelineError::Sensor(graspmatch_sensor::SensorError::Io { .. }) => {
+            PyOSError::new_err(e.to_string())
+        }
+        e => value_error(e),
+    }
+}
+
+/// `obj` as a float64 numpy array (any array-like; numpy converts it), with its shape and
+/// its values in row-major order.
+fn floats(py: Python<'_>, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<usize>, Vec<f64>)> {
+    let np = py.import("numpy")?;
+    let arr = np
+        .call_method1("ascontiguousarray", (obj, "float64"))
+        .map_err(|e| value_error(format!("{what}: not an array of numbers ({e})")))?;
+    let arr: PyReadonlyArrayDyn<'_, f64> = arr
+        .extract()
+        .map_err(|e| value_error(format!("{what}: {e}")))?;
+    let shape = arr.shape().to_vec();
+    let data = arr.as_array().iter().copied().collect();
+    Ok((shape, data))
+}
+
+/// The observations the keyword arguments describe: a cloud (`points` + `viewpoint`) or a
+/// depth image (`depth` + `intrinsics` + `camera_pose`), or both.
+fn observations(
+    py: Python<'_>,
+    points: Option<&Bound<'_, PyAny>>,
+    viewpoint: Option<&Bound<'_, PyAny>>,
+    depth: Option<&Bound<'_, PyAny>>,
+    intrinsics: Option<&Bound<'_, PyAny>>,
+    camera_pose: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Observations> {
+    let mut views: Vec<View> = Vec::new();
+    match (points, viewpoint) {
+        (Some(p), Some(v)) => {
+            let (_, vd) = floats(py, v, "viewpoint")?;
+            let origin = convert::vec3(&vd, "viewpoint").map_err(value_error)?;
+            let (shape, data) = floats(py, p, "points")?;
+            let (view, _) = convert::cloud(&shape, &data, origin).map_err(value_error)?;
+            views.push(view);
+        }
+        (Some(_), None) => {
+            return Err(value_error(
+                "points need the sensor's viewpoint (x, y, z) to trace its rays",
+            ));
+        }
+        (None, Some(_)) => return Err(value_error("viewpoint given without points")),
+        (None, None) => {}
+    }
+    match (depth, intrinsics, camera_pose) {
+        (Some(d), Some(k), Some(c)) => {
+            let (kshape, kd) = floats(py, k, "intrinsics")?;
+            let k4 = match (kshape.as_slice(), kd.as_slice()) {
+                ([4], [fx, fy, cx, cy]) => [*fx, *fy, *cx, *cy],
+                ([3, 3], [fx, _, cx, _, fy, cy, ..]) => [*fx, *fy, *cx, *cy],
+                _ => {
+                    return Err(value_error(format!(
+                        "intrinsics must be [fx, fy, cx, cy] or a 3 x 3 matrix K, got shape {kshape:?}"
+                    )));
+                }
+            };
+            let (cshape, cd) = floats(py, c, "camera_pose")?;
+            let world_from_camera =
+                convert::pose(&cshape, &cd, "camera_pose").map_err(value_error)?;
+            let (shape, data) = floats(py, d, "depth")?;
+            views.push(convert::depth(&shape, &data, k4, world_from_camera).map_err(value_error)?);
+        }
+        (None, None, None) => {}
+        _ => {
+            return Err(value_error(
+                "a depth image needs depth, intrinsics and camera_pose together",
+            ));
+        }
+    }
+    if views.is_empty() {
+        return Err(value_error(
+            "no sensor input: give points and viewpoint, or depth, intrinsics and camera_pose",
+        ));
+    }
+    py.detach(|| Observations::new(views)).map_err(value_error)
+}
+
+fn status_name(s: Status) -> &'static str {
+    match s {
+        Status::Matched => "matched",
+        Status::AllUnknown => "all_unknown",
+        Status::NoMatch => "no_match",
+        Status::Collides => "collides",
+    }
+}
+
+/// A graspmatch database file, memory-mapped and checked on opening.
+#[pyclass(name = "Database", module = "graspmatch", frozen)]
+struct PyDatabase {
+    inner: Arc<Database>,
+}
+
+#[pymethods]
+impl PyDatabase {
+    /// Opens and checks the database file at `path`.
+    #[new]
+    fn new(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        let db = py
+            .detach(|| Database::open(&path))
+            .map_err(|e| pipeline_error(e.into()))?;
+        Ok(Self {
+            inner: Arc::new(db),
+        })
+    }
+
+    /// Opens and checks the database file at `path` (the same as `Database(path)`).
+    #[staticmethod]
+    fn open(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        Self::new(py, path)
+    }
+
+    /// Number of grids (grasps) in the database.
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "graspmatch.Database('{}', {} grids, gripper '{}')",
+            self.inner.path().display(),
+            self.inner.len(),
+            self.inner.metadata().gripper.name
+        )
+    }
+
+    /// The file's path.
+    #[getter]
+    fn path(&self) -> PathBuf {
+        self.inner.path().to_path_buf()
+    }
+
+    /// What the database holds: a dict with `path`, `format_version`, `entries`,
+    /// `side_m`, `levels`, `gripper` (a dict of its dimensions, metres), `label_kind`,
+    /// `objects` (names), `matching` (the parameters evaluation uses, as JSON text) and
+    /// `calibrated`.
+    fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let db = &self.inner;
+        let m = db.metadata();
+        let d = PyDict::new(py);
+        d.set_item("path", db.path().display().to_string())?;
+        d.set_item("format_version", db.format_version())?;
+        d.set_item("entries", db.len())?;
+        d.set_item("side_m", m.spec.side_m())?;
+        d.set_item("levels", m.spec.levels().to_vec())?;
+        let g = PyDict::new(py);
+        g.set_item("name", &m.gripper.name)?;
+        g.set_item("max_opening_m", m.gripper.max_opening_m)?;
+        g.set_item("finger_length_m", m.gripper.finger_length_m)?;
+        g.set_item("pad_height_m", m.gripper.pad_height_m)?;
+        g.set_item("finger_thickness_m", m.gripper.finger_thickness_m)?;
+        g.set_item("palm_depth_m", m.gripper.palm_depth_m)?;
+        g.set_item("palm_width_m", m.gripper.palm_width_m)?;
+        g.set_item("palm_height_m", m.gripper.palm_height_m)?;
+        d.set_item("gripper", g)?;
+        d.set_item("label_kind", &m.label_kind)?;
+        d.set_item(
+            "objects",
+            PyList::new(py, m.sources.iter().map(|s| s.name.as_str()))?,
+        )?;
+        let config =
+            graspmatch_pipeline::settings::config_for_db(db, None).map_err(pipeline_error)?;
+        d.set_item(
+            "matching",
+            serde_json::to_string(&config).map_err(value_error)?,
+        )?;
+        d.set_item(
+            "calibrated",
+            graspmatch_pipeline::settings::calibration_for_db(db)
+                .map_err(pipeline_error)?
+                .is_some(),
+        )?;
+        Ok(d)
+    }
+}
+
+/// Scores grasps against a database with settled settings.
+#[pyclass(name = "Evaluator", module = "graspmatch", frozen)]
+struct PyEvaluator {
+    inner: Evaluator,
+}
+
+#[pymethods]
+impl PyEvaluator {
+    /// An evaluator of `db` (a `Database` or a path). `preset` names matching parameters
+    /// (default: those the database records, else `relaxed-symmetric`); `score` is
+    /// `"matching"`, `"hybrid"` or `"probability"` (default: the database's choice, the
+    /// probability on a calibrated database); `labels` is `"stored"`, `"metric"` or
+    /// `"physics"`; `mode` is `"pruned"` or `"exhaustive"`.
+    #[new]
+    #[pyo3(signature = (db, preset=None, score=None, labels="stored", mode="pruned"))]
+    fn new(
+        py: Python<'_>,
+        db: &Bound<'_, PyAny>,
+        preset: Option<&str>,
+        score: Option<&str>,
+        labels: &str,
+        mode: &str,
+    ) -> PyResult<Self> {
+        let db = match db.cast::<PyDatabase>() {
+            Ok(d) => d.get().inner.clone(),
+            Err(_) => {
+                let path: PathBuf = db.extract().map_err(|_| {
+                    value_error("db must be a graspmatch.Database or a path to a database file")
+                })?;
+                PyDatabase::new(py, path)?.inner
+            }
+        };
+        let config = preset
+            .map(graspmatch_pipeline::settings::preset)
+            .transpose()
+            .map_err(pipeline_error)?;
+        let score = score
+            .map(ScoreKind::parse)
+            .transpose()
+            .map_err(pipeline_error)?;
+        let labels = match labels {
+            "stored" => LabelSet::Stored,
+            "metric" => LabelSet::Metric,
+            "physics" => LabelSet::Physics,
+            other => {
+                return Err(value_error(format!(
+                    "unknown labels '{other}' (known: stored, metric, physics)"
+                )));
+            }
+        };
+        let mode = match mode {
+            "pruned" => MatchMode::Pruned,
+            "exhaustive" => MatchMode::Exhaustive,
+            other => {
+                return Err(value_error(format!(
+                    "unknown mode '{other}' (known: pruned, exhaustive)"
+                )));
+            }
+        };
+        let inner = Evaluator::new(
+            db,
+            EvaluatorOptions {
+                config,
+                score,
+                labels,
+                gripper: None,
+                mode,
+            },
+        )
+        .map_err(pipeline_error)?;
+        Ok(Self { inner })
+    }
+
+    /// The matching parameters in use, as JSON text.
+    #[getter]
+    fn config(&self) -> PyResult<String> {
+        serde_json::to_string(self.inner.config()).map_err(value_error)
+    }
+
+    /// The score reported: `"matching"`, `"hybrid"` or `"probability"`.
+    #[getter]
+    fn score_kind(&self) -> &'static str {
+        match self.inner.rule().kind() {
+            ScoreKind::Matching => "matching",
+            ScoreKind::Hybrid => "hybrid",
+            ScoreKind::Probability => "probability",
+        }
+    }
+
+    /// Scores `grasps` (`(M, 7)` or `(M, 4, 4)`, `world_from_gripper` in the frame of the
+    /// sensor data) from a point cloud (`points` `(N, 3)` metres and the sensor's
+    /// `viewpoint`) or a depth image (`depth` `(H, W)` metres, `intrinsics` `[fx, fy, cx, cy]`
+    /// or `K`, `camera_pose` of the optical frame), or both. Returns a dict of arrays of
+    /// length M: `score`, `matching`, `baseline`, `known_fraction` (float64), `status`
+    /// (a list of `matched`, `all_unknown`, `no_match`, `collides`) and `neighbours` (int64).
+    #[pyo3(signature = (grasps, *, points=None, viewpoint=None, depth=None, intrinsics=None, camera_pose=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn evaluate<'py>(
+        &self,
+        py: Python<'py>,
+        grasps: &Bound<'py, PyAny>,
+        points: Option<&Bound<'py, PyAny>>,
+        viewpoint: Option<&Bound<'py, PyAny>>,
+        depth: Option<&Bound<'py, PyAny>>,
+        intrinsics: Option<&Bound<'py, PyAny>>,
+        camera_pose: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let (shape, data) = floats(py, grasps, "grasps")?;
+        let poses = convert::poses(&shape, &data, "grasps").map_err(value_error)?;
+        let obs = observations(py, points, viewpoint, depth, intrinsics, camera_pose)?;
+        let results = py
+            .detach(|| self.inner.evaluate(&obs, &poses))
+            .map_err(pipeline_error)?;
+        let d = PyDict::new(py);
+        let col = |f: fn(&graspmatch_pipeline::GraspResult) -> f64| {
+            PyArray1::from_vec(py, results.iter().map(f).collect())
+        };
+        d.set_item("score", col(|r| r.score))?;
+        d.set_item("matching", col(|r| r.matching))?;
+        d.set_item("baseline", col(|r| r.baseline))?;
+        d.set_item("known_fraction", col(|r| r.known_fraction))?;
+        d.set_item(
+            "status",
+            PyList::new(py, results.iter().map(|r| status_name(r.status)))?,
+        )?;
+        d.set_item(
+            "neighbours",
+            PyArray1::from_vec(
+                py,
+                results.iter().map(|r| r.neighbours.len() as i64).collect(),
+            ),
+        )?;
+        Ok(d)
+    }
+
+    /// Plans grasps on the objects seen (the same sensor arguments as `evaluate`), as
+    /// `graspmatch plan` does: at most `top` grasps, best first, from `candidates` sampled;
+    /// `region` `[xmin, ymin, zmin, xmax, ymax, zmax]` and `cluster` (0 = the largest
+    /// object) restrict it; `min_score` drops weaker grasps (default: 0.2 for a calibrated
+    /// probability, else 0). Returns a dict: `grasps` `(K, 7)`, `score`, `matching`,
+    /// `baseline`, `known_fraction` (float64), `status` (list), `cluster` (int64), and
+    /// `refusals` (why objects got no grasp; all of them when K is 0).
+    #[pyo3(signature = (*, points=None, viewpoint=None, depth=None, intrinsics=None, camera_pose=None, top=10, candidates=500, region=None, cluster=None, seed=1, min_score=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn plan<'py>(
+        &self,
+        py: Python<'py>,
+        points: Option<&Bound<'py, PyAny>>,
+        viewpoint: Option<&Bound<'py, PyAny>>,
+        depth: Option<&Bound<'py, PyAny>>,
+        intrinsics: Option<&Bound<'py, PyAny>>,
+        camera_pose: Option<&Bound<'py, PyAny>>,
+        top: usize,
+        candidates: usize,
+        region: Option<&Bound<'py, PyAny>>,
+        cluster: Option<usize>,
+        seed: u64,
+        min_score: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        use graspmatch_pipeline::PlanOrPipeline;
+        use graspmatch_plan::PlanError;
+        if top == 0 || candidates == 0 {
+            return Err(value_error("top and candidates must be at least 1"));
+        }
+        let region = match region {
+            None => None,
+            Some(r) => {
+                let (_, r) = floats(py, r, "region")?;
+                match r.as_slice() {
+                    [x0, y0, z0, x1, y1, z1]
+                        if r.iter().all(|v| v.is_finite()) && x0 <= x1 && y0 <= y1 && z0 <= z1 =>
+                    {
+                        Some([
+                            [*x0 as f32, *y0 as f32, *z0 as f32],
+                            [*x1 as f32, *y1 as f32, *z1 as f32],
+                        ])
+                    }
+                    _ => {
+                        return Err(value_error(
+                            "region needs [xmin, ymin, zmin, xmax, ymax, zmax] with min <= max",
+                        ));
+                    }
+                }
+            }
+        };
+        let base = graspmatch_pipeline::plan_params(
+            self.inner.database(),
+            self.inner.rule().kind(),
+            candidates,
+            top,
+        )
+        .map_err(pipeline_error)?;
+        let min_score = min_score.unwrap_or(base.min_score);
+        if !(0.0..=1.0).contains(&min_score) {
+            return Err(value_error(format!(
+                "min_score must be in [0, 1], got {min_score}"
+            )));
+        }
+        let params = graspmatch_plan::PlanParams {
+            region,
+            cluster,
+            seed,
+            min_score,
+            ..base
+        };
+        let obs = observations(py, points, viewpoint, depth, intrinsics, camera_pose)?;
+        let (grasps, refusals) = match py.detach(|| self.inner.plan(&obs, &params)) {
+            Ok(p) => (p.grasps, p.refusals.iter().map(|r| r.to_string()).collect()),
+            Err(PlanOrPipeline::Plan(PlanError::NoGrasp(r))) => {
+                (Vec::new(), r.iter().map(|r| r.to_string()).collect())
+            }
+            Err(PlanOrPipeline::Plan(PlanError::Nothing(why))) => (Vec::new(), vec![why]),
+            Err(e) => return Err(value_error(e)),
+        };
+        let refusals: Vec<String> = refusals;
+        let k = grasps.len();
+        let d = PyDict::new(py);
+        let rows: Vec<f64> = grasps
+            .iter()
+            .flat_map(|g| convert::pose_to_row(&g.pose))
+            .collect();
+        d.set_item("grasps", PyArray1::from_vec(py, rows).reshape([k, 7])?)?;
+        let col = |f: fn(&graspmatch_plan::PlannedGrasp) -> f64| {
+            PyArray1::from_vec(py, grasps.iter().map(f).collect())
+        };
+        d.set_item("score", col(|g| g.score))?;
+        d.set_item("matching", col(|g| g.evaluation.score))?;
+        d.set_item("baseline", col(|g| g.baseline))?;
+        d.set_item("known_fraction", col(|g| g.evaluation.known_fraction))?;
+        d.set_item(
+            "status",
+            PyList::new(py, grasps.iter().map(|g| status_name(g.evaluation.status)))?,
+        )?;
+        d.set_item(
+            "cluster",
+            PyArray1::from_vec(py, grasps.iter().map(|g| g.cluster as i64).collect()),
+        )?;
+        d.set_item("refusals", refusals)?;
+        Ok(d)
+    }
+}
+
+/// The finest grid around one grasp (`(7,)` or `(4, 4)` `world_from_gripper`), traced
+/// from the sensor data as `Evaluator.evaluate` takes it: an `(n, n, n)` int8 array indexed
+/// `[i, j, k]` along the gripper's x (approach), y (closing) and z axes, 1 occupied, 0
+/// empty, -1 unknown. `cells` (n) and `side_m` set the grid (the database default: 40
+/// cells on a 0.12 m cube).
+#[pyfunction]
+#[pyo3(signature = (grasp, *, points=None, viewpoint=None, depth=None, intrinsics=None, camera_pose=None, cells=40, side_m=0.12))]
+#[allow(clippy::too_many_arguments)]
+fn extract_grid<'py>(
+    py: Python<'py>,
+    grasp: &Bound<'py, PyAny>,
+    points: Option<&Bound<'py, PyAny>>,
+    viewpoint: Option<&Bound<'py, PyAny>>,
+    depth: Option<&Bound<'py, PyAny>>,
+    intrinsics: Option<&Bound<'py, PyAny>>,
+    camera_pose: Option<&Bound<'py, PyAny>>,
+    cells: usize,
+    side_m: f32,
+) -> PyResult<Bound<'py, PyAny>> {
+    let (shape, data) = floats(py, grasp, "grasp")?;
+    let pose = convert::pose(&shape, &data, "grasp").map_err(value_error)?;
+    let spec = GridSpec::new(side_m, vec![cells]).map_err(value_error)?;
+    let obs = observations(py, points, viewpoint, depth, intrinsics, camera_pose)?;
+    let grid = py.detach(|| obs.extract(&pose, &spec));
+    let n = grid.n();
+    let mut out = vec![0i8; n * n * n];
+    // Row-major [i, j, k]: k fastest.
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                out[(i * n + j) * n + k] = match grid.get(i, j, k) {
+                    graspmatch_core::Cell::Occupied => 1,
+                    graspmatch_core::Cell::Empty => 0,
+                    graspmatch_core::Cell::Unknown => -1,
+                };
+            }
+        }
+    }
+    Ok(PyArray1::from_vec(py, out).reshape([n, n, n])?.into_any())
+}
+
+/// Reads a point cloud file (PCD or PLY, metres): `(points, viewpoint)`, points an
+/// `(N, 3)` float64 array without non-finite rows, viewpoint the file's sensor origin
+/// `(3,)` or `None`.
+#[pyfunction]
+fn read_cloud<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+) -> PyResult<(Bound<'py, PyAny>, Option<Vec<f64>>)> {
+    let c = py
+        .detach(|| graspmatch_sensor::io::read_cloud(&path))
+        .map_err(|e| pipeline_error(e.into()))?;
+    let n = c.points.len();
+    let flat: Vec<f64> = c
+        .points
+        .iter()
+        .flat_map(|p| [f64::from(p.x), f64::from(p.y), f64::from(p.z)])
+        .collect();
+    let points = PyArray1::from_vec(py, flat).reshape([n, 3])?.into_any();
+    let viewpoint = c.viewpoint.map(|v| {
+        let t = v.translation;
+        vec![f64::from(t.x), f64::from(t.y), f64::from(t.z)]
+    });
+    Ok((points, viewpoint))
+}
+
+/// The native module.
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyDatabase>()?;
+    m.add_class::<PyEvaluator>()?;
+    m.add_function(wrap_pyfunction!(extract_grid, m)?)?;
+    m.add_function(wrap_pyfunction!(read_cloud, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,168 @@
+"""The graspmatch Python package against the CLI, on data the CLI makes."""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import graspmatch
+
+BIN = os.environ.get("GRASPMATCH_BIN", "graspmatch")
+
+
+def cli(*args, cwd):
+    """Runs the graspmatch CLI; its standard output."""
+    r = subprocess.run([BIN, *map(str, args)], cwd=cwd, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return r.stdout
+
+
+@pytest.fixture(scope="session")
+def scene(tmp_path_factory):
+    """Two generated objects, a database of them, one simulated view of the box, and the
+    CLI's plan and evaluation of that view."""
+    d = tmp_path_factory.mktemp("graspmatch")
+    cli("objects", "generate", "--count", 2, "--first", 13, "--seed", 4, "--out", "objs", cwd=d)
+    cli("build-db", "--objects", "objs", "--out", "db.gmdb", cwd=d)
+    cli("scan", "--objects", "objs/gen_00013_box.stl", "--out-dir", "scene", cwd=d)
+    cli("plan", "--db", "db.gmdb", "--cloud", "scene/cloud.pcd", "--top", 8, "--out", "plan.json", cwd=d)
+    cli(
+        "evaluate", "--db", "db.gmdb", "--grasps", "plan.json", "--cloud", "scene/cloud.pcd",
+        "--out", "scores.json", cwd=d,
+    )
+    return d
+
+
+def grasps_of(path):
+    g = json.loads(Path(path).read_text())["grasps"]
+    return np.array([x["position"] + x["orientation"] for x in g]), g
+
+
+def matrices(rows):
+    """(M, 4, 4) matrices of (M, 7) rows."""
+    out = np.zeros((len(rows), 4, 4))
+    for m, (x, y, z, qx, qy, qz, qw) in zip(out, rows):
+        m[:3, :3] = [
+            [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * qw), 2 * (qx * qz + qy * qw)],
+            [2 * (qx * qy + qz * qw), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * qw)],
+            [2 * (qx * qz - qy * qw), 2 * (qy * qz + qx * qw), 1 - 2 * (qx * qx + qy * qy)],
+        ]
+        m[:3, 3] = [x, y, z]
+        m[3, 3] = 1
+    return out
+
+
+def test_database_info(scene):
+    db = graspmatch.Database.open(scene / "db.gmdb")
+    info = db.info()
+    assert len(db) == info["entries"] > 0
+    assert info["gripper"]["name"] == "pr2"
+    assert info["levels"] == [40, 25, 10, 5]
+    assert sorted(info["objects"]) == ["gen_00013_box.stl", "gen_00014_cylinder.stl"]
+    assert json.loads(info["matching"])["symmetry"] == "half_turn_and_mirrors"
+    assert info["calibrated"] is False
+    assert "Database(" in repr(db)
+
+
+def test_evaluate_equals_the_cli(scene):
+    rows, _ = grasps_of(scene / "plan.json")
+    want = json.loads((scene / "scores.json").read_text())["scores"]
+    points, viewpoint = graspmatch.read_cloud(scene / "scene" / "cloud.pcd")
+    assert points.shape[1] == 3 and viewpoint is not None
+    ev = graspmatch.Evaluator(graspmatch.Database(scene / "db.gmdb"))
+    got = ev.evaluate(rows, points=points, viewpoint=viewpoint)
+    assert got["score"].dtype == np.float64 and got["neighbours"].dtype == np.int64
+    assert len(got["score"]) == len(want)
+    for i, w in enumerate(want):
+        assert got["score"][i] == pytest.approx(w["score"], abs=1e-12)
+        assert got["baseline"][i] == pytest.approx(w["baseline"], abs=1e-12)
+        assert got["known_fraction"][i] == pytest.approx(w["known_fraction"], abs=1e-12)
+        assert got["status"][i] == w["status"]
+        assert got["neighbours"][i] == w["neighbours"]
+    # The same grasps as matrices, and the database given by path.
+    again = graspmatch.Evaluator(str(scene / "db.gmdb")).evaluate(
+        matrices(rows), points=points, viewpoint=viewpoint
+    )
+    np.testing.assert_allclose(again["score"], got["score"], atol=1e-6)
+
+
+def test_plan_equals_the_cli(scene):
+    rows, records = grasps_of(scene / "plan.json")
+    points, viewpoint = graspmatch.read_cloud(scene / "scene" / "cloud.pcd")
+    ev = graspmatch.Evaluator(scene / "db.gmdb")
+    p = ev.plan(points=points, viewpoint=viewpoint, top=8)
+    assert p["grasps"].shape == (len(records), 7)
+    np.testing.assert_allclose(p["grasps"], rows, atol=1e-6)
+    np.testing.assert_allclose(p["score"], [r["score"] for r in records], atol=1e-12)
+    assert list(p["score"]) == sorted(p["score"], reverse=True)
+
+
+def test_a_ball_too_wide_is_refused_with_the_reason(scene):
+    # A 12 cm sphere of points on a table, seen from above: wider than the 8.3 cm opening.
+    rng = np.random.default_rng(1)
+    v = rng.normal(size=(4000, 3))
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    ball = v * 0.06 + [0.0, 0.0, 0.06]
+    ball = ball[ball[:, 2] > 0.03]
+    xs, ys = np.meshgrid(np.linspace(-0.3, 0.3, 120), np.linspace(-0.3, 0.3, 120))
+    table = np.stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)], axis=1)
+    p = graspmatch.Evaluator(scene / "db.gmdb").plan(
+        points=np.vstack([ball, table]), viewpoint=[0.0, 0.0, 0.8]
+    )
+    assert p["grasps"].shape == (0, 7)
+    assert p["refusals"], p
+
+
+def test_extract_grid_from_a_depth_image():
+    # A camera 0.5 m above a flat floor, looking straight down: the floor is at depth 0.5.
+    k = [300.0, 300.0, 79.5, 59.5]
+    depth = np.full((120, 160), 0.5, dtype=np.float32)
+    camera = np.array([[1, 0, 0, 0], [0, -1, 0, 0], [0, 0, -1, 0.5], [0, 0, 0, 1]], float)
+    # A top-down grasp (approach -z) centred 2 cm above the floor.
+    grasp = np.array([[0, 0, 1, 0], [0, 1, 0, 0], [-1, 0, 0, 0.02], [0, 0, 0, 1]], float)
+    g = graspmatch.extract_grid(grasp, depth=depth, intrinsics=k, camera_pose=camera)
+    assert g.shape == (40, 40, 40) and g.dtype == np.int8
+    assert set(np.unique(g)) <= {-1, 0, 1}
+    # Along the approach (i, gripper x = world -z): empty above the floor, then the floor,
+    # then unknown below it. The cell centres are 3 mm apart; the floor is 2 cm past the
+    # centre, at i = 26.
+    column = g[:, 20, 20]
+    assert (column[:24] == 0).all(), column
+    assert 1 in column[24:29], column
+    assert (column[30:] == -1).all(), column
+
+
+def test_bad_input_raises_value_error_with_the_reason(scene):
+    ev = graspmatch.Evaluator(scene / "db.gmdb")
+    pts = np.zeros((10, 3))
+    vp = [0.0, 0.0, 1.0]
+    cases = [
+        (np.zeros((2, 6)), "(M, 7)"),
+        (np.array([[0, 0, 0, 0, 0, 0, 2.0]]), "unit quaternion"),
+        (np.array([[np.nan, 0, 0, 0, 0, 0, 1.0]]), "non-finite"),
+        ([["a"] * 7], "not an array of numbers"),
+    ]
+    for grasps, reason in cases:
+        with pytest.raises(ValueError, match=reason.replace("(", r"\(").replace(")", r"\)")):
+            ev.evaluate(grasps, points=pts, viewpoint=vp)
+    with pytest.raises(ValueError, match="viewpoint"):
+        ev.evaluate(np.array([[0, 0, 0, 0, 0, 0, 1.0]]), points=pts)
+    with pytest.raises(ValueError, match="no sensor input"):
+        ev.evaluate(np.array([[0, 0, 0, 0, 0, 0, 1.0]]))
+    with pytest.raises(ValueError, match="viewpoint must be 3 finite numbers"):
+        ev.evaluate(np.array([[0, 0, 0, 0, 0, 0, 1.0]]), points=pts, viewpoint=[0, np.inf, 0])
+    with pytest.raises(ValueError, match="unknown preset"):
+        graspmatch.Evaluator(scene / "db.gmdb", preset="nope")
+    with pytest.raises(ValueError, match="needs a calibrated database"):
+        graspmatch.Evaluator(scene / "db.gmdb", score="probability")
+    with pytest.raises(OSError, match="missing.gmdb"):
+        graspmatch.Database(scene / "missing.gmdb")
+    bad = scene / "bad.gmdb"
+    bad.write_bytes(b"not a database")
+    with pytest.raises(ValueError, match="bad.gmdb"):
+        graspmatch.Database(bad)
+    with pytest.raises(ValueError, match="top and candidates"):
+        ev.plan(points=pts, viewpoint=vp, top=0)
