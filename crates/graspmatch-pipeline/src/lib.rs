@@ -2,7 +2,7 @@
 //!
 //! graspmatch's pipelines as library functions, for the CLI, the Python package and any
 //! Rust program: which settings a database records and which the caller asks for
-//! ([`settings`]), evaluating grasps from observations ([`evaluate`]) and planning grasps
+//! ([`settings`]), building a database from meshes ([`build`]), evaluating grasps from observations ([`evaluate`]) and planning grasps
 //! on a scene ([`plan`]). No printing,
 //! no progress bars, no process exit: errors are [`PipelineError`]s whose messages are one
 //! line naming the file or value at fault.
@@ -25,11 +25,13 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod build;
 pub mod error;
 pub mod evaluate;
 pub mod plan;
 pub mod settings;
 
+pub use build::{BuildReport, BuildRequest, Labels, Progress, Stage, build_database};
 pub use error::PipelineError;
 pub use evaluate::{Evaluator, EvaluatorOptions, GraspResult};
 pub use plan::{PlanOrPipeline, plan_params};

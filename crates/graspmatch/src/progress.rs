@@ -12,3 +12,36 @@ pub fn bar(len: u64, what: &str) -> ProgressBar {
     pb.set_message(what.to_string());
     pb
 }
+
+/// A build's progress as one bar per stage.
+#[derive(Debug, Default)]
+pub struct Bars {
+    bar: std::sync::Mutex<Option<ProgressBar>>,
+}
+
+impl graspmatch_pipeline::Progress for Bars {
+    fn begin(&self, stage: graspmatch_pipeline::Stage, total: u64) {
+        if let Ok(mut b) = self.bar.lock() {
+            *b = Some(bar(total, stage.name()));
+        }
+    }
+
+    fn step(&self, _stage: graspmatch_pipeline::Stage, what: Option<&str>) {
+        if let Ok(b) = self.bar.lock()
+            && let Some(b) = b.as_ref()
+        {
+            b.inc(1);
+            if let Some(w) = what {
+                b.set_message(w.to_string());
+            }
+        }
+    }
+
+    fn end(&self, _stage: graspmatch_pipeline::Stage) {
+        if let Ok(mut b) = self.bar.lock()
+            && let Some(b) = b.take()
+        {
+            b.finish_and_clear();
+        }
+    }
+}
