@@ -30,7 +30,9 @@ fn value_error(e: impl std::fmt::Display) -> PyErr {
 fn pipeline_error(e: PipelineError) -> PyErr {
     match e {
         PipelineError::Db(graspmatch_db::DbError::Io { .. })
-        | PipelineError::Sensor(graspmatch_sensor::SensorError::Io { .. }) => {
+        | PipelineError::Sensor(graspmatch_sensor::SensorError::Io { .. })
+        | PipelineError::Geometry(graspmatch_geometry::GeometryError::Io { .. })
+        | PipelineError::Io { .. } => {
             PyOSError::new_err(e.to_string())
         }
         e => value_error(e),
@@ -518,6 +520,154 @@ fn read_cloud<'py>(
     Ok((points, viewpoint))
 }
 
+/// Reports a build's progress to an optional Python callable `(stage, done, total)` and
+/// watches for Ctrl-C; either's exception stops the build and is raised after it.
+struct PyProgress {
+    callback: Option<Py<PyAny>>,
+    counts: std::sync::Mutex<(u64, u64)>,
+    error: std::sync::Mutex<Option<PyErr>>,
+    stop: Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl PyProgress {
+    fn report(&self, stage: graspmatch_pipeline::Stage, done: u64, total: u64) {
+        Python::attach(|py| {
+            let r = py.check_signals().and_then(|()| match &self.callback {
+                Some(cb) => cb.call1(py, (stage.name(), done, total)).map(|_| ()),
+                None => Ok(()),
+            });
+            if let Err(e) = r {
+                if let Ok(mut slot) = self.error.lock() {
+                    slot.get_or_insert(e);
+                }
+                self.stop.store(true, std::sync::atomic::Ordering::SeqCst);
+            }
+        });
+    }
+}
+
+impl graspmatch_pipeline::Progress for PyProgress {
+    fn begin(&self, stage: graspmatch_pipeline::Stage, total: u64) {
+        if let Ok(mut c) = self.counts.lock() {
+            *c = (0, total);
+        }
+        self.report(stage, 0, total);
+    }
+
+    fn step(&self, stage: graspmatch_pipeline::Stage, _what: Option<&str>) {
+        let (done, total) = match self.counts.lock() {
+            Ok(mut c) => {
+                c.0 += 1;
+                *c
+            }
+            Err(_) => return,
+        };
+        self.report(stage, done, total);
+    }
+}
+
+/// Builds a database from object meshes (files or folders of .stl/.obj/.ply, metres
+/// unless `scale` says otherwise) and writes it to `out`, as `graspmatch build-db` does.
+/// `gripper` is a preset name (`pr2`, `franka`, `robotiq-2f85`) or a dict of dimensions
+/// (INTERFACE.md); `labels` is `"metric"`, `"physics"` or `"both"`; `progress`, if given,
+/// is called as `progress(stage, done, total)`. Returns a dict: `grids`, `objects` (a list
+/// of dicts: name, good, bad, colliding, candidates, held) and `skipped` (name, why).
+/// Ctrl-C or an exception raised by `progress` stops the build and nothing is written.
+#[pyfunction]
+#[pyo3(signature = (meshes, out, *, gripper=None, labels="metric", preset=None, seed=1, scale=1.0, progress=None))]
+#[allow(clippy::too_many_arguments)]
+fn build_database<'py>(
+    py: Python<'py>,
+    meshes: Vec<PathBuf>,
+    out: PathBuf,
+    gripper: Option<&Bound<'py, PyAny>>,
+    labels: &str,
+    preset: Option<&str>,
+    seed: u64,
+    scale: f32,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use graspmatch_pipeline::{BuildRequest, Labels};
+    let gripper = match gripper {
+        None => graspmatch_core::Gripper::pr2(),
+        Some(g) => match g.extract::<String>() {
+            Ok(name) => graspmatch_core::Gripper::preset(&name).ok_or_else(|| {
+                value_error(format!(
+                    "unknown gripper '{name}' (known: {})",
+                    graspmatch_core::Gripper::preset_names().join(", ")
+                ))
+            })?,
+            Err(_) => {
+                let json: String = py
+                    .import("json")?
+                    .call_method1("dumps", (g,))
+                    .and_then(|j| j.extract())
+                    .map_err(|e| value_error(format!("gripper: {e}")))?;
+                serde_json::from_str(&json)
+                    .map_err(|e| value_error(format!("gripper: not a gripper ({e})")))?
+            }
+        },
+    };
+    gripper.validate().map_err(value_error)?;
+    let labels = match labels {
+        "metric" => Labels::Metric,
+        "physics" => Labels::Physics,
+        "both" => Labels::Both,
+        other => {
+            return Err(value_error(format!(
+                "unknown labels '{other}' (known: metric, physics, both)"
+            )));
+        }
+    };
+    let config = graspmatch_pipeline::settings::preset(
+        preset.unwrap_or(graspmatch_core::DEFAULT_PRESET),
+    )
+    .map_err(pipeline_error)?;
+    let files = graspmatch_pipeline::build::collect_meshes(&meshes).map_err(pipeline_error)?;
+    let physics = (labels != Labels::Metric).then(graspmatch_physics::PhysicsParams::default);
+    let req = BuildRequest {
+        files,
+        out,
+        gripper,
+        config,
+        dataset: graspmatch_geometry::dataset::DatasetParams::default(),
+        labels,
+        physics,
+        scale,
+        seed,
+        score: None,
+        shard: None,
+    };
+    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let reporter = PyProgress {
+        callback: progress,
+        counts: std::sync::Mutex::new((0, 0)),
+        error: std::sync::Mutex::new(None),
+        stop: stop.clone(),
+    };
+    let r = py.detach(|| graspmatch_pipeline::build_database(&req, &reporter, &stop));
+    if let Some(e) = reporter.error.lock().ok().and_then(|mut e| e.take()) {
+        return Err(e);
+    }
+    let r = r.map_err(pipeline_error)?;
+    let d = PyDict::new(py);
+    d.set_item("grids", r.grids)?;
+    let objects = PyList::empty(py);
+    for o in &r.objects {
+        let od = PyDict::new(py);
+        od.set_item("name", &o.name)?;
+        od.set_item("good", o.good)?;
+        od.set_item("bad", o.bad)?;
+        od.set_item("colliding", o.colliding)?;
+        od.set_item("candidates", o.candidates)?;
+        od.set_item("held", o.held)?;
+        objects.append(od)?;
+    }
+    d.set_item("objects", objects)?;
+    d.set_item("skipped", r.skipped.clone())?;
+    Ok(d)
+}
+
 /// The native module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -525,6 +675,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyEvaluator>()?;
     m.add_function(wrap_pyfunction!(extract_grid, m)?)?;
     m.add_function(wrap_pyfunction!(read_cloud, m)?)?;
+    m.add_function(wrap_pyfunction!(build_database, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -166,3 +166,36 @@ def test_bad_input_raises_value_error_with_the_reason(scene):
         graspmatch.Database(bad)
     with pytest.raises(ValueError, match="top and candidates"):
         ev.plan(points=pts, viewpoint=vp, top=0)
+
+
+def test_build_database_equals_the_cli_build(scene, tmp_path):
+    calls = []
+    r = graspmatch.build_database(
+        [scene / "objs"], tmp_path / "py.gmdb", progress=lambda *a: calls.append(a)
+    )
+    assert r["grids"] == len(graspmatch.Database(scene / "db.gmdb"))
+    assert [o["name"] for o in r["objects"]] == ["gen_00013_box.stl", "gen_00014_cylinder.stl"]
+    # The same request as `build-db --objects objs`: the same bytes.
+    assert (tmp_path / "py.gmdb").read_bytes() == (scene / "db.gmdb").read_bytes()
+    stages = {c[0] for c in calls}
+    assert stages == {"objects"}
+    assert calls[-1][1] == calls[-1][2] == 2
+
+
+def test_an_exception_in_progress_stops_the_build_and_writes_nothing(scene, tmp_path):
+    def stop(stage, done, total):
+        if done >= 1:
+            raise RuntimeError("enough")
+
+    with pytest.raises(RuntimeError, match="enough"):
+        graspmatch.build_database([scene / "objs"], tmp_path / "no.gmdb", progress=stop)
+    assert not (tmp_path / "no.gmdb").exists()
+    with pytest.raises(ValueError, match="unknown gripper"):
+        graspmatch.build_database([scene / "objs"], tmp_path / "no.gmdb", gripper="hand")
+    with pytest.raises(ValueError, match="max_opening_m"):
+        graspmatch.build_database(
+            [scene / "objs"], tmp_path / "no.gmdb",
+            gripper=dict(graspmatch.Database(scene / "db.gmdb").info()["gripper"], max_opening_m=-1.0),
+        )
+    with pytest.raises(OSError, match="nowhere"):
+        graspmatch.build_database([scene / "nowhere"], tmp_path / "no.gmdb")

@@ -16,6 +16,20 @@ gripper frame is INTERFACE.md's (x: approach, palm to fingertips; y: closing axi
 >>> ev.evaluate(grasps, points=points, viewpoint=viewpoint)["score"]  # doctest: +SKIP
 """
 
-from ._native import Database, Evaluator, __version__, extract_grid, read_cloud
+from ._native import (
+    Database,
+    Evaluator,
+    __version__,
+    build_database,
+    extract_grid,
+    read_cloud,
+)
 
-__all__ = ["Database", "Evaluator", "extract_grid", "read_cloud", "__version__"]
+__all__ = [
+    "Database",
+    "Evaluator",
+    "build_database",
+    "extract_grid",
+    "read_cloud",
+    "__version__",
+]

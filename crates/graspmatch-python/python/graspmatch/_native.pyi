@@ -1,7 +1,7 @@
 """Type stubs of graspmatch's native module."""
 
 from os import PathLike
-from typing import Any, Dict, List, Optional, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -40,6 +40,24 @@ class Evaluator:
     def config(self) -> str: ...
     @property
     def score_kind(self) -> str: ...
+    def plan(
+        self,
+        *,
+        points: Optional[_Array] = None,
+        viewpoint: Optional[_Array] = None,
+        depth: Optional[_Array] = None,
+        intrinsics: Optional[_Array] = None,
+        camera_pose: Optional[_Array] = None,
+        top: int = 10,
+        candidates: int = 500,
+        region: Optional[_Array] = None,
+        cluster: Optional[int] = None,
+        seed: int = 1,
+        min_score: Optional[float] = None,
+    ) -> Dict[str, Any]:
+        """grasps (K, 7), score, matching, baseline, known_fraction, status, cluster,
+        refusals; best first."""
+        ...
     def evaluate(
         self,
         grasps: _Array,
@@ -53,6 +71,20 @@ class Evaluator:
         """score, matching, baseline, known_fraction (float64), status (list of str),
         neighbours (int64), one per grasp."""
         ...
+
+def build_database(
+    meshes: List[_Path],
+    out: _Path,
+    *,
+    gripper: Union[str, Dict[str, Any], None] = None,
+    labels: str = "metric",
+    preset: Optional[str] = None,
+    seed: int = 1,
+    scale: float = 1.0,
+    progress: Optional[Callable[[str, int, int], Any]] = None,
+) -> Dict[str, Any]:
+    """Builds and writes a database; {grids, objects, skipped}."""
+    ...
 
 def extract_grid(
     grasp: _Array,
