@@ -9,7 +9,7 @@ VENV=${GRASPMATCH_VENV:-target/py-venv}
 if [[ ! -x "$VENV/bin/python" ]]; then
   python3 -m venv "$VENV"
 fi
-"$VENV/bin/python" -m pip install -q --disable-pip-version-check "maturin>=1.5,<2" "numpy>=1.21" "pytest>=7"
+"$VENV/bin/python" -m pip install -q --disable-pip-version-check "maturin>=1.5,<2" "numpy>=1.21" "pytest>=7" "trimesh>=4"
 cargo build -q -p graspmatch
 rm -rf target/wheels
 # The dev profile (optimised dependencies) shares the workspace's compiled crates.

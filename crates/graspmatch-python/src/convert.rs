@@ -83,6 +83,23 @@ pub fn pose_to_row(p: &Pose) -> [f64; 7] {
 /// Reads one pose from its numbers.
 type PoseParser = fn(&[f64]) -> Result<Pose, String>;
 
+/// A pose as its 4 × 4 homogeneous matrix, row-major.
+pub fn pose_to_matrix(p: &Pose) -> [f64; 16] {
+    let r = Mat3::from_quat(p.rotation);
+    let t = p.translation;
+    let mut m = [0.0; 16];
+    for i in 0..3 {
+        for j in 0..3 {
+            m[4 * i + j] = f64::from(r.col(j)[i]);
+        }
+    }
+    m[3] = f64::from(t.x);
+    m[7] = f64::from(t.y);
+    m[11] = f64::from(t.z);
+    m[15] = 1.0;
+    m
+}
+
 /// Poses from a flat array of `shape` (`(M, 7)` rows or `(M, 4, 4)` matrices); errors name
 /// the grasp at fault.
 pub fn poses(shape: &[usize], data: &[f64], what: &str) -> Result<Vec<Pose>, String> {
@@ -222,6 +239,10 @@ mod tests {
         assert!((a.translation - t).length() < 1e-6);
         assert!((b.translation - t).length() < 1e-6);
         assert!(a.rotation.dot(b.rotation).abs() > 1.0 - 1e-6);
+        let back_m = pose_to_matrix(&b);
+        for (x, y) in back_m.iter().zip(&m) {
+            assert!((x - y).abs() < 1e-6);
+        }
         let back = pose_to_row(&a);
         for (x, y) in back.iter().zip(&row) {
             assert!((x - y).abs() < 1e-6);

@@ -32,9 +32,7 @@ fn pipeline_error(e: PipelineError) -> PyErr {
         PipelineError::Db(graspmatch_db::DbError::Io { .. })
         | PipelineError::Sensor(graspmatch_sensor::SensorError::Io { .. })
         | PipelineError::Geometry(graspmatch_geometry::GeometryError::Io { .. })
-        | PipelineError::Io { .. } => {
-            PyOSError::new_err(e.to_string())
-        }
+        | PipelineError::Io { .. } => PyOSError::new_err(e.to_string()),
         e => value_error(e),
     }
 }
@@ -520,6 +518,109 @@ fn read_cloud<'py>(
     Ok((points, viewpoint))
 }
 
+/// Renders the depth image a VGA depth camera (640 × 480, 58° horizontal field of view)
+/// at `eye` looking at `target` would return of `meshes` (a list of `(vertices (V, 3),
+/// faces (F, 3))` pairs, world frame, metres) standing on the table `z = table_z` (`None`:
+/// no table), with `noise` (`"none"`, `"kinect"`, `"stereo"`) reproducible from `seed`.
+/// Returns a dict with `depth` `(480, 640)` float32 metres (0: no return), `intrinsics`
+/// `[fx, fy, cx, cy]` and `camera_pose` `(4, 4)`, ready for `Evaluator.evaluate(depth=...)`.
+#[pyfunction]
+#[pyo3(signature = (meshes, *, eye, target, table_z=Some(0.0), noise="kinect", seed=1))]
+fn simulate_depth<'py>(
+    py: Python<'py>,
+    meshes: Vec<(Bound<'py, PyAny>, Bound<'py, PyAny>)>,
+    eye: &Bound<'py, PyAny>,
+    target: &Bound<'py, PyAny>,
+    table_z: Option<f64>,
+    noise: &str,
+    seed: u64,
+) -> PyResult<Bound<'py, PyDict>> {
+    use graspmatch_sensor::simulate::{NoiseModel, SimScene};
+    let noise = match noise {
+        "none" => NoiseModel::none(),
+        "kinect" => NoiseModel::kinect(),
+        "stereo" => NoiseModel::stereo(),
+        other => {
+            return Err(value_error(format!(
+                "unknown noise model '{other}' (none, kinect, stereo)"
+            )));
+        }
+    };
+    let mut objects = Vec::with_capacity(meshes.len());
+    for (i, (v, f)) in meshes.iter().enumerate() {
+        let (vshape, vd) = floats(py, v, "vertices")?;
+        let (fshape, fd) = floats(py, f, "faces")?;
+        if !matches!(vshape.as_slice(), [_, 3]) || !matches!(fshape.as_slice(), [_, 3]) {
+            return Err(value_error(format!(
+                "mesh {i}: vertices and faces must be (V, 3) and (F, 3) arrays, got {vshape:?} and {fshape:?}"
+            )));
+        }
+        if vd.iter().any(|x| !x.is_finite()) {
+            return Err(value_error(format!("mesh {i}: non-finite vertex")));
+        }
+        let nv = vshape[0];
+        let mut triangles = Vec::with_capacity(fshape[0]);
+        for t in fd.chunks_exact(3) {
+            let mut tri = [0u32; 3];
+            for (o, &x) in tri.iter_mut().zip(t) {
+                if !(x >= 0.0 && x < nv as f64 && x.fract() == 0.0) {
+                    return Err(value_error(format!(
+                        "mesh {i}: face index {x} is not a vertex (0 to {})",
+                        nv.saturating_sub(1)
+                    )));
+                }
+                *o = x as u32;
+            }
+            triangles.push(tri);
+        }
+        let vertices = vd
+            .chunks_exact(3)
+            .map(|p| glam::Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32))
+            .collect();
+        objects.push(
+            graspmatch_geometry::Mesh::new(vertices, triangles)
+                .map_err(|e| value_error(format!("mesh {i}: {e}")))?,
+        );
+    }
+    let (_, ed) = floats(py, eye, "eye")?;
+    let (_, td) = floats(py, target, "target")?;
+    let eye = convert::vec3(&ed, "eye").map_err(value_error)?;
+    let target = convert::vec3(&td, "target").map_err(value_error)?;
+    if (target - eye).length() < 1e-6 {
+        return Err(value_error("eye and target must differ"));
+    }
+    if table_z.is_some_and(|z| !z.is_finite()) {
+        return Err(value_error("table_z must be finite or None"));
+    }
+    let camera = graspmatch_sensor::look_at(eye, target);
+    let intrinsics = graspmatch_sensor::Intrinsics::vga();
+    let image = py.detach(|| {
+        SimScene::new(&objects, table_z.map(|z| z as f32))
+            .map(|s| s.render(&intrinsics, &camera, &noise, seed))
+    });
+    let image = image.map_err(|e| value_error(e.to_string()))?;
+    let d = PyDict::new(py);
+    let (w, h) = (intrinsics.width as usize, intrinsics.height as usize);
+    d.set_item(
+        "depth",
+        PyArray1::from_vec(py, image.depth_m).reshape([h, w])?,
+    )?;
+    d.set_item(
+        "intrinsics",
+        vec![
+            f64::from(intrinsics.fx),
+            f64::from(intrinsics.fy),
+            f64::from(intrinsics.cx),
+            f64::from(intrinsics.cy),
+        ],
+    )?;
+    d.set_item(
+        "camera_pose",
+        PyArray1::from_vec(py, convert::pose_to_matrix(&camera).to_vec()).reshape([4, 4])?,
+    )?;
+    Ok(d)
+}
+
 /// Reports a build's progress to an optional Python callable `(stage, done, total)` and
 /// watches for Ctrl-C; either's exception stops the build and is raised after it.
 struct PyProgress {
@@ -619,10 +720,9 @@ fn build_database<'py>(
             )));
         }
     };
-    let config = graspmatch_pipeline::settings::preset(
-        preset.unwrap_or(graspmatch_core::DEFAULT_PRESET),
-    )
-    .map_err(pipeline_error)?;
+    let config =
+        graspmatch_pipeline::settings::preset(preset.unwrap_or(graspmatch_core::DEFAULT_PRESET))
+            .map_err(pipeline_error)?;
     let files = graspmatch_pipeline::build::collect_meshes(&meshes).map_err(pipeline_error)?;
     let physics = (labels != Labels::Metric).then(graspmatch_physics::PhysicsParams::default);
     let req = BuildRequest {
@@ -676,6 +776,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(extract_grid, m)?)?;
     m.add_function(wrap_pyfunction!(read_cloud, m)?)?;
     m.add_function(wrap_pyfunction!(build_database, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_depth, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

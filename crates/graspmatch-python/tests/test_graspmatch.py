@@ -3,6 +3,7 @@
 import json
 import os
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,7 @@ import pytest
 
 import graspmatch
 
+EXAMPLES = Path(__file__).resolve().parents[3] / "examples" / "python"
 BIN = os.environ.get("GRASPMATCH_BIN", "graspmatch")
 
 
@@ -199,3 +201,106 @@ def test_an_exception_in_progress_stops_the_build_and_writes_nothing(scene, tmp_
         )
     with pytest.raises(OSError, match="nowhere"):
         graspmatch.build_database([scene / "nowhere"], tmp_path / "no.gmdb")
+
+
+def test_a_simulated_depth_view_scores_as_the_cli_scores_it(scene, tmp_path):
+    # Render the box with the package, plan on the render, and score the plan both here
+    # (depth array) and with the CLI (the same depth as a 16-bit PNG of millimetres; the
+    # Kinect model quantises to 1 mm, so nothing is lost).
+    v, f = stl(scene / "objs" / "gen_00013_box.stl")
+    v = v - [v[:, 0].mean(), v[:, 1].mean(), v[:, 2].min()]
+    view = graspmatch.simulate_depth([(v, f)], eye=[0.5, -0.3, 0.5], target=[0, 0, 0.03])
+    depth = view["depth"]
+    assert depth.shape == (480, 640) and depth.dtype == np.float32
+    assert (depth > 0).mean() > 0.5
+    ev = graspmatch.Evaluator(scene / "db.gmdb")
+    sensor = dict(depth=depth, intrinsics=view["intrinsics"], camera_pose=view["camera_pose"])
+    plan = ev.plan(top=6, **sensor)
+    assert len(plan["grasps"]) > 0, plan["refusals"]
+    got = ev.evaluate(plan["grasps"], **sensor)
+    np.testing.assert_allclose(got["score"], plan["score"], atol=1e-12)
+    mm = np.rint(depth * 1000.0).astype(np.uint16)
+    np.testing.assert_allclose(mm / 1000.0, depth, atol=1e-6)
+    write_png16(tmp_path / "depth.png", mm)
+    fx, fy, cx, cy = view["intrinsics"]
+    (tmp_path / "k.json").write_text(json.dumps(
+        {"width": 640, "height": 480, "fx": fx, "fy": fy, "cx": cx, "cy": cy}))
+    m = view["camera_pose"]
+    (tmp_path / "cam.json").write_text(json.dumps(
+        {"position": list(m[:3, 3]), "orientation": quaternion(m[:3, :3])}))
+    (tmp_path / "g.json").write_text(json.dumps({"grasps": [
+        {"id": f"g{i}", "position": list(g[:3]), "orientation": list(g[3:])}
+        for i, g in enumerate(plan["grasps"])]}))
+    out = cli("evaluate", "--db", scene / "db.gmdb", "--grasps", "g.json", "--depth", "depth.png",
+              "--intrinsics", "k.json", "--camera-pose", "cam.json", cwd=tmp_path)
+    want = [s["score"] for s in json.loads(out)["scores"]]
+    # The camera pose went through a matrix and back to a quaternion here: a ray may land
+    # in the next cell, so scores agree closely rather than to the last bit.
+    np.testing.assert_allclose(got["score"], want, atol=0.005)
+    assert np.isclose(got["score"], want, atol=1e-9).mean() >= 0.5
+    with pytest.raises(ValueError, match="face index"):
+        graspmatch.simulate_depth([(v, f + 10**6)], eye=[1, 0, 0], target=[0, 0, 0])
+
+
+def write_png16(path, a):
+    """A 16-bit greyscale PNG of `a` (no Pillow needed)."""
+    import struct
+    import zlib
+
+    def chunk(kind, data):
+        c = kind + data
+        return struct.pack(">I", len(data)) + c + struct.pack(">I", zlib.crc32(c) & 0xFFFFFFFF)
+
+    h, w = a.shape
+    raw = b"".join(b"\x00" + row.astype(">u2").tobytes() for row in a)
+    Path(path).write_bytes(
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 16, 0, 0, 0, 0))
+        + chunk(b"IDAT", zlib.compress(raw))
+        + chunk(b"IEND", b"")
+    )
+
+
+def quaternion(r):
+    """[x, y, z, w] of a rotation matrix."""
+    w = np.sqrt(max(0.0, 1 + r[0, 0] + r[1, 1] + r[2, 2])) / 2
+    x = np.sqrt(max(0.0, 1 + r[0, 0] - r[1, 1] - r[2, 2])) / 2
+    y = np.sqrt(max(0.0, 1 - r[0, 0] + r[1, 1] - r[2, 2])) / 2
+    z = np.sqrt(max(0.0, 1 - r[0, 0] - r[1, 1] + r[2, 2])) / 2
+    x = np.copysign(x, r[2, 1] - r[1, 2])
+    y = np.copysign(y, r[0, 2] - r[2, 0])
+    z = np.copysign(z, r[1, 0] - r[0, 1])
+    q = np.array([x, y, z, w])
+    return list(q / np.linalg.norm(q))
+
+
+def stl(path):
+    """Vertices and faces of a binary STL (what trimesh would give, without it)."""
+    data = Path(path).read_bytes()
+    n = int.from_bytes(data[80:84], "little")
+    tri = np.frombuffer(data[84 : 84 + 50 * n], dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]))
+    v = tri["v"].reshape(-1, 3).astype(np.float64)
+    return v, np.arange(len(v)).reshape(-1, 3)
+
+
+def test_the_trimesh_example_plans_and_scores(scene):
+    pytest.importorskip("trimesh")
+    r = subprocess.run(
+        [sys.executable, str(EXAMPLES / "evaluate_mesh.py"), str(scene / "db.gmdb"),
+         str(scene / "objs" / "gen_00013_box.stl")],
+        capture_output=True, text=True,
+    )
+    assert r.returncode == 0, r.stderr + r.stdout
+    assert "planned 0" in r.stdout and "moved +1 cm z" in r.stdout, r.stdout
+
+
+def test_the_open3d_example(scene):
+    pytest.importorskip("open3d")
+    points, viewpoint = graspmatch.read_cloud(scene / "scene" / "cloud.pcd")
+    r = subprocess.run(
+        [sys.executable, str(EXAMPLES / "open3d_cloud.py"), str(scene / "db.gmdb"),
+         str(scene / "scene" / "cloud.pcd"), str(scene / "plan.json"), *map(str, viewpoint)],
+        capture_output=True, text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    assert "p0" in r.stdout

@@ -23,6 +23,7 @@ from ._native import (
     build_database,
     extract_grid,
     read_cloud,
+    simulate_depth,
 )
 
 __all__ = [
@@ -31,5 +32,6 @@ __all__ = [
     "build_database",
     "extract_grid",
     "read_cloud",
+    "simulate_depth",
     "__version__",
 ]

@@ -101,6 +101,18 @@ def extract_grid(
     gripper's x, y, z."""
     ...
 
+def simulate_depth(
+    meshes: List[Tuple[_Array, _Array]],
+    *,
+    eye: _Array,
+    target: _Array,
+    table_z: Optional[float] = 0.0,
+    noise: str = "kinect",
+    seed: int = 1,
+) -> Dict[str, Any]:
+    """depth (480, 640) float32 metres, intrinsics [fx, fy, cx, cy], camera_pose (4, 4)."""
+    ...
+
 def read_cloud(path: _Path) -> Tuple[npt.NDArray[np.float64], Optional[List[float]]]:
     """(points (N, 3), viewpoint or None) of a PCD or PLY file."""
     ...
