@@ -79,6 +79,132 @@ impl Default for DatasetParams {
     }
 }
 
+impl DatasetParams {
+    /// Checks every value (counts within reason, shares in [0, 1], lengths, angles and
+    /// weights finite and in range), so that no parameter file can make a build panic or
+    /// ask for more memory than a machine has. Errors name the field.
+    pub fn validated(self) -> Result<Self, GeometryError> {
+        fn check(
+            ok: bool,
+            field: &str,
+            value: impl std::fmt::Display,
+            range: &str,
+        ) -> Result<(), GeometryError> {
+            if ok {
+                Ok(())
+            } else {
+                Err(GeometryError::InvalidParams(format!(
+                    "{field} must be {range}, got {value}"
+                )))
+            }
+        }
+        let count = |field: &str, v: usize, lo: usize, hi: usize| {
+            check((lo..=hi).contains(&v), field, v, &format!("{lo} to {hi}"))
+        };
+        let share = |field: &str, v: f64| check((0.0..=1.0).contains(&v), field, v, "in [0, 1]");
+        let within = |field: &str, v: f32, lo: f32, hi: f32| {
+            check(
+                v.is_finite() && (lo..=hi).contains(&v),
+                field,
+                v,
+                &format!("in [{lo}, {hi}]"),
+            )
+        };
+        count("good_per_object", self.good_per_object, 0, 100_000)?;
+        count("bad_per_object", self.bad_per_object, 0, 100_000)?;
+        count("bad_bins", self.bad_bins, 1, 1_000)?;
+        count(
+            "colliding_per_object",
+            self.colliding_per_object,
+            0,
+            100_000,
+        )?;
+        count("max_candidates", self.max_candidates, 1, 10_000_000)?;
+        count("max_stable_poses", self.max_stable_poses, 1, 100)?;
+        share("perturb_share", self.perturb_share)?;
+        share("perturb_share_while_good", self.perturb_share_while_good)?;
+        within("min_pose_probability", self.min_pose_probability, 0.0, 1.0)?;
+        let s = &self.sampling;
+        within("sampling.friction", s.friction, 0.0, 10.0)?;
+        check(s.friction > 0.0, "sampling.friction", s.friction, "above 0")?;
+        within(
+            "sampling.max_depth_offset_m",
+            s.max_depth_offset_m,
+            0.0,
+            0.5,
+        )?;
+        within(
+            "sampling.max_upward_approach",
+            s.max_upward_approach,
+            -1.0,
+            1.0,
+        )?;
+        count("sampling.approach_tries", s.approach_tries, 1, 1_000)?;
+        share("sampling.free_approach_share", s.free_approach_share)?;
+        within(
+            "sampling.perturb_translation_m",
+            s.perturb_translation_m,
+            0.0,
+            1.0,
+        )?;
+        within(
+            "sampling.perturb_rotation_rad",
+            s.perturb_rotation_rad,
+            0.0,
+            std::f32::consts::PI,
+        )?;
+        let q = &self.quality;
+        count("quality.pad_rays_x", q.pad_rays_x, 1, 100)?;
+        count("quality.pad_rays_z", q.pad_rays_z, 1, 100)?;
+        within("quality.flat_tolerance_m", q.flat_tolerance_m, 0.0, 0.1)?;
+        within("quality.friction", q.friction, 0.0, 10.0)?;
+        check(q.friction > 0.0, "quality.friction", q.friction, "above 0")?;
+        within("quality.contact_saturation", q.contact_saturation, 0.0, 1.0)?;
+        check(
+            q.contact_saturation > 0.0,
+            "quality.contact_saturation",
+            q.contact_saturation,
+            "above 0",
+        )?;
+        for (field, w) in [
+            ("quality.w_contact", q.w_contact),
+            ("quality.w_alignment", q.w_alignment),
+            ("quality.w_palm", q.w_palm),
+            ("quality.w_force_closure", q.w_force_closure),
+        ] {
+            within(field, w, 0.0, 1.0e3)?;
+        }
+        within("quality.max_energy", q.max_energy, 0.0, 1.0e6)?;
+        check(
+            q.max_energy > 0.0,
+            "quality.max_energy",
+            q.max_energy,
+            "above 0",
+        )?;
+        within(
+            "quality.pose_errors.translation_m",
+            q.pose_errors.translation_m,
+            0.0,
+            0.05,
+        )?;
+        within(
+            "quality.pose_errors.rotation_deg",
+            q.pose_errors.rotation_deg,
+            0.0,
+            45.0,
+        )?;
+        count("refine.steps", self.refine.steps, 0, 10_000)?;
+        within("refine.translation_m", self.refine.translation_m, 0.0, 1.0)?;
+        within(
+            "refine.rotation_rad",
+            self.refine.rotation_rad,
+            0.0,
+            std::f32::consts::PI,
+        )?;
+        Ok(self)
+    }
+}
+
 /// One database grasp of an object.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GraspSample {
@@ -303,4 +429,37 @@ pub fn build_object(
         candidates,
         timings,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parameters_out_of_range_are_refused_naming_the_field() {
+        assert!(DatasetParams::default().validated().is_ok());
+        let bad = |f: fn(&mut DatasetParams), field: &str| {
+            let mut p = DatasetParams::default();
+            f(&mut p);
+            let e = p.validated().expect_err(field).to_string();
+            assert!(e.starts_with(field), "{e}");
+        };
+        bad(|p| p.perturb_share = 1.5, "perturb_share");
+        bad(
+            |p| p.perturb_share_while_good = f64::NAN,
+            "perturb_share_while_good",
+        );
+        bad(
+            |p| p.sampling.max_depth_offset_m = -0.01,
+            "sampling.max_depth_offset_m",
+        );
+        bad(|p| p.sampling.friction = 0.0, "sampling.friction");
+        bad(|p| p.max_candidates = 1 << 40, "max_candidates");
+        bad(|p| p.bad_bins = 0, "bad_bins");
+        bad(
+            |p| p.quality.max_energy = f32::INFINITY,
+            "quality.max_energy",
+        );
+        bad(|p| p.refine.rotation_rad = -1.0, "refine.rotation_rad");
+    }
 }

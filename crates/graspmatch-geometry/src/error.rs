@@ -29,4 +29,7 @@ pub enum GeometryError {
     /// A mesh given in memory is unusable.
     #[error("invalid mesh: {0}")]
     InvalidMesh(String),
+    /// A parameter is out of its range (`DatasetParams::validated`).
+    #[error("{0}")]
+    InvalidParams(String),
 }

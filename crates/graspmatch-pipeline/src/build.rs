@@ -266,6 +266,7 @@ pub fn build_database(
         return invalid("no mesh to build from".into());
     }
     let config = req.config.clone().validated()?;
+    let dataset = req.dataset.clone().validated()?;
     let spec = config.spec()?;
     req.gripper.validate()?;
     refuse_overwriting_input(&req.out, &req.files)?;
@@ -306,7 +307,7 @@ pub fn build_database(
                 return Ok(Outcome::Skipped("interrupted".into()));
             }
             let seed = object_seed(req.seed, src);
-            let r = build_object(mesh, &req.gripper, &spec, &req.dataset, seed, stop);
+            let r = build_object(mesh, &req.gripper, &spec, &dataset, seed, stop);
             progress.step(Stage::Objects, Some(&src.name));
             Ok(match r {
                 Ok(d) if d.samples.is_empty() => Outcome::Skipped("no grasp found".into()),
@@ -423,7 +424,7 @@ pub fn build_database(
     meta.build = serde_json::json!({
         "seed": req.seed,
         "scale": req.scale,
-        "dataset": req.dataset,
+        "dataset": dataset,
         "matching": config,
         "score": match (req.score, req.labels) {
             (Some(ScoreKind::Matching), _) | (None, Labels::Physics) => "matching",

@@ -109,21 +109,23 @@ impl ScoreKind {
     }
 }
 
-/// The score to write or rank by: `asked` when given, else the one `db` records, else the
-/// calibrated probability when `db` holds a calibration, else the hybrid (the best
+/// The score to write or rank by: `asked` when given, else the calibrated probability when
+/// `db` holds a calibration, else the one `db` records, else the hybrid (the best
 /// uncalibrated score on the new-object benchmark). Asking for the probability of a
 /// database without a calibration is an error.
 pub fn score_for_db(asked: Option<ScoreKind>, db: &Database) -> Result<ScoreKind, PipelineError> {
     let calibrated = calibration_for_db(db)?.is_some();
-    let score =
-        asked.unwrap_or_else(
-            || match db.metadata().build.get("score").and_then(|v| v.as_str()) {
-                Some("matching") => ScoreKind::Matching,
-                Some("hybrid") if !calibrated => ScoreKind::Hybrid,
-                _ if calibrated => ScoreKind::Probability,
-                _ => ScoreKind::Hybrid,
-            },
-        );
+    // A calibration comes after the build and supersedes the score the build chose (a
+    // physics-labelled build records "matching", which a calibrated database used to keep).
+    let score = asked.unwrap_or_else(|| {
+        if calibrated {
+            return ScoreKind::Probability;
+        }
+        match db.metadata().build.get("score").and_then(|v| v.as_str()) {
+            Some("matching") => ScoreKind::Matching,
+            _ => ScoreKind::Hybrid,
+        }
+    });
     if score == ScoreKind::Probability && !calibrated {
         return Err(PipelineError::Invalid(format!(
             "{}: --score probability needs a calibrated database (graspmatch db calibrate)",

@@ -52,7 +52,10 @@ fn dataset_params(args: &BuildDbArgs) -> anyhow::Result<DatasetParams> {
     if let Some(n) = args.refine_steps {
         p.refine.steps = n;
     }
-    Ok(p)
+    p.validated().map_err(|e| match &args.dataset {
+        Some(path) => anyhow::anyhow!("{}: {e}", path.display()),
+        None => anyhow::anyhow!("{e}"),
+    })
 }
 
 /// Runs `build-db`: the pipeline's [`graspmatch_pipeline::build_database`] with progress

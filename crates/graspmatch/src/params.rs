@@ -90,8 +90,8 @@ impl From<crate::cli::ScoreArg> for graspmatch_pipeline::ScoreKind {
     }
 }
 
-/// The score to write or rank by: `arg` when given, else the one `db` records, else the
-/// calibrated probability when `db` holds a calibration, else the hybrid
+/// The score to write or rank by: `arg` when given, else the calibrated probability when
+/// `db` holds a calibration, else the one `db` records, else the hybrid
 /// (`graspmatch_pipeline::settings::score_for_db`).
 pub fn score_for_db(
     arg: Option<crate::cli::ScoreArg>,
@@ -161,6 +161,26 @@ mod tests {
             crate::cli::ScoreArg::Hybrid
         );
         assert!(score_for_db(Some(crate::cli::ScoreArg::Probability), &old).is_err());
+        // A calibration (fitted after the build) supersedes the build's "matching".
+        let calibration = graspmatch_core::Calibration {
+            features: vec![graspmatch_core::Feature::Matching],
+            weights: vec![4.0],
+            bias: -2.0,
+            fitted_on: 100,
+        };
+        let calibrated = db_with(
+            "calibrated",
+            serde_json::json!({ "matching": paper, "settings_version": SETTINGS_VERSION,
+                "score": "matching", "calibration": calibration }),
+        );
+        assert_eq!(
+            score_for_db(None, &calibrated).expect("score"),
+            crate::cli::ScoreArg::Probability
+        );
+        assert_eq!(
+            score_for_db(Some(crate::cli::ScoreArg::Matching), &calibrated).expect("score"),
+            crate::cli::ScoreArg::Matching
+        );
         // No record: the default. An unreadable record: an error naming the file.
         let bare = db_with("bare", serde_json::json!({}));
         assert_eq!(load_for_db(&none(), &bare).expect("bare"), recommended);

@@ -198,7 +198,30 @@ fn free_floating_and_other_grippers() {
 fn bad_inputs_exit_2_naming_the_problem_and_write_nothing() {
     let d = dir("bad");
     let out = d.join("never.gmdb");
+    // Parameter files with values that used to panic inside the sampler.
+    let share = d.join("share.toml");
+    std::fs::write(&share, "perturb_share = 1.5\n").expect("write");
+    let offset = d.join("offset.toml");
+    std::fs::write(&offset, "[sampling]\nmax_depth_offset_m = -0.01\n").expect("write");
     let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec![
+                "--objects".into(),
+                s(&objects("bad")).into(),
+                "--dataset".into(),
+                s(&share).into(),
+            ],
+            "share.toml: perturb_share must be in [0, 1], got 1.5",
+        ),
+        (
+            vec![
+                "--objects".into(),
+                s(&objects("bad")).into(),
+                "--dataset".into(),
+                s(&offset).into(),
+            ],
+            "offset.toml: sampling.max_depth_offset_m",
+        ),
         (
             vec!["--objects".into(), "/nonexistent/meshes".into()],
             "/nonexistent/meshes",
