@@ -65,6 +65,7 @@ pub struct Evaluator {
     db: Arc<Database>,
     config: MatchConfig,
     rule: ScoreRule,
+    asked_score: Option<ScoreKind>,
     labels: LabelSet,
     mode: MatchMode,
 }
@@ -104,6 +105,7 @@ impl Evaluator {
             db,
             config,
             rule,
+            asked_score: options.score,
             labels: options.labels,
             mode: options.mode,
         })
@@ -122,6 +124,11 @@ impl Evaluator {
     /// How the reported score is made.
     pub fn rule(&self) -> &ScoreRule {
         &self.rule
+    }
+
+    /// The score asked for when it was made (`None`: the database's choice).
+    pub fn asked_score(&self) -> Option<ScoreKind> {
+        self.asked_score
     }
 
     /// A matcher of the database with these settings.

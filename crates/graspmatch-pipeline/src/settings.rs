@@ -135,6 +135,25 @@ pub fn score_for_db(asked: Option<ScoreKind>, db: &Database) -> Result<ScoreKind
     Ok(score)
 }
 
+/// The score `plan` ranks its candidates by: `asked` when given, else the build's choice
+/// when it is the matching score (a physics-labelled database), else as
+/// [`score_for_db`]. Why the two differ: on the planning benchmark (65 new objects and 10
+/// clutter scenes, `db default`'s database) ranking by the matching score holds the first
+/// grasp in 0.723 of single-object scenes and 1.000 in clutter, by the calibrated
+/// probability 0.677 and 0.800 (docs/planning.md); the probability is still what
+/// `evaluate` reports, being the calibrated one.
+pub fn plan_score_for_db(
+    asked: Option<ScoreKind>,
+    db: &Database,
+) -> Result<ScoreKind, PipelineError> {
+    if asked.is_none()
+        && db.metadata().build.get("score").and_then(|v| v.as_str()) == Some("matching")
+    {
+        return Ok(ScoreKind::Matching);
+    }
+    score_for_db(asked, db)
+}
+
 /// How an evaluation and its baseline score become the reported score.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ScoreRule {

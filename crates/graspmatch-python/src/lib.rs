@@ -346,7 +346,8 @@ impl PyEvaluator {
     }
 
     /// Plans grasps on the objects seen (the same sensor arguments as `evaluate`), as
-    /// `graspmatch plan` does: at most `top` grasps, best first, from `candidates` sampled;
+    /// `graspmatch plan` does (ranked as it ranks, which on a physics-labelled database is
+    /// by the matching score even when `score_kind` is the probability): at most `top` grasps, best first, from `candidates` sampled;
     /// `region` `[xmin, ymin, zmin, xmax, ymax, zmax]` and `cluster` (0 = the largest
     /// object) restrict it; `min_score` drops weaker grasps (default: 0.2 for a calibrated
     /// probability, else 0). Returns a dict: `grasps` `(K, 7)`, `score`, `matching`,
@@ -395,13 +396,11 @@ impl PyEvaluator {
                 }
             }
         };
-        let base = graspmatch_pipeline::plan_params(
-            self.inner.database(),
-            self.inner.rule().kind(),
-            candidates,
-            top,
-        )
-        .map_err(pipeline_error)?;
+        let db = self.inner.database();
+        let kind = graspmatch_pipeline::settings::plan_score_for_db(self.inner.asked_score(), db)
+            .map_err(pipeline_error)?;
+        let base =
+            graspmatch_pipeline::plan_params(db, kind, candidates, top).map_err(pipeline_error)?;
         let min_score = min_score.unwrap_or(base.min_score);
         if !(0.0..=1.0).contains(&min_score) {
             return Err(value_error(format!(

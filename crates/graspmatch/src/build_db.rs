@@ -99,6 +99,13 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
     };
     let interrupted = interrupt_flag();
     let r = graspmatch_pipeline::build_database(&req, &progress::Bars::default(), &interrupted)?;
+    print_report(&r, &args.out);
+    Ok(())
+}
+
+/// Prints what a build made: skipped objects (standard error), the table of objects and
+/// the time it took.
+pub fn print_report(r: &graspmatch_pipeline::BuildReport, out: &Path) {
     for (name, why) in &r.skipped {
         eprintln!("graspmatch: skipped {name}: {why}");
     }
@@ -130,7 +137,7 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
         "wrote {} grids from {} objects to {} in {:.1} s: {:.0} grids/s on {} threads",
         r.grids,
         r.objects.len(),
-        args.out.display(),
+        out.display(),
         r.total.as_secs_f64(),
         r.grids as f64 / r.total.as_secs_f64(),
         threads
@@ -154,7 +161,6 @@ pub fn run(args: BuildDbArgs) -> anyhow::Result<()> {
             t.decomposition.as_secs_f64()
         );
     }
-    Ok(())
 }
 
 /// Refuses an output path that is one of the inputs (the output is written by a rename

@@ -823,31 +823,24 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
         "graspmatch demo: building the database {}",
         db_path.display()
     );
-    crate::build_db::run(crate::cli::BuildDbArgs {
-        objects: vec![objects.clone()],
-        out: db_path.clone(),
-        gripper: "pr2".into(),
-        seed: a.seed,
-        shard: None,
-        scale: 1.0,
-        no_support_plane: false,
-        good: None,
-        bad: None,
-        colliding: None,
-        max_candidates: None,
-        refine_steps: None,
-        dataset: None,
-        labels: crate::cli::LabelsArg::Both,
-        physics: crate::cli::PhysicsArgs {
-            file: None,
-            trials: None,
+    let build = graspmatch_pipeline::build_database(
+        &graspmatch_pipeline::BuildRequest {
+            files: graspmatch_pipeline::build::collect_meshes(std::slice::from_ref(&objects))?,
+            out: db_path.clone(),
+            gripper: graspmatch_core::Gripper::pr2(),
+            config: graspmatch_pipeline::settings::preset(graspmatch_core::DEFAULT_PRESET)?,
+            dataset: graspmatch_geometry::dataset::DatasetParams::default(),
+            labels: graspmatch_pipeline::Labels::Both,
+            physics: Some(graspmatch_physics::PhysicsParams::default()),
+            scale: 1.0,
+            seed: a.seed,
+            score: None,
+            shard: None,
         },
-        score: None,
-        source: crate::cli::ParamsSource {
-            preset: None,
-            params: None,
-        },
-    })?;
+        &crate::progress::Bars::default(),
+        &crate::build_db::interrupt_flag(),
+    )?;
+    crate::build_db::print_report(&build, &db_path);
     let db = Database::open(&db_path)?;
     let meshes = meshes_for(&db, std::slice::from_ref(&objects), 1.0)?;
     let mut reports = Vec::new();

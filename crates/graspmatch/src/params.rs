@@ -90,29 +90,13 @@ impl From<crate::cli::ScoreArg> for graspmatch_pipeline::ScoreKind {
     }
 }
 
-/// The score to write or rank by: `arg` when given, else the calibrated probability when
-/// `db` holds a calibration, else the one `db` records, else the hybrid
-/// (`graspmatch_pipeline::settings::score_for_db`).
-pub fn score_for_db(
-    arg: Option<crate::cli::ScoreArg>,
-    db: &graspmatch_db::Database,
-) -> anyhow::Result<crate::cli::ScoreArg> {
-    use crate::cli::ScoreArg;
-    use graspmatch_pipeline::ScoreKind;
-    Ok(
-        match graspmatch_pipeline::settings::score_for_db(arg.map(Into::into), db)? {
-            ScoreKind::Matching => ScoreArg::Matching,
-            ScoreKind::Hybrid => ScoreArg::Hybrid,
-            ScoreKind::Probability => ScoreArg::Probability,
-        },
-    )
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use graspmatch_core::{GridDatabase, Gripper, Pyramid, TriGrid};
     use graspmatch_db::{DbMetadata, EntryMeta};
+    use graspmatch_pipeline::ScoreKind;
+    use graspmatch_pipeline::settings::{plan_score_for_db, score_for_db};
 
     /// A one-grid database whose build record is `build`.
     fn db_with(name: &str, build: serde_json::Value) -> graspmatch_db::Database {
@@ -154,13 +138,10 @@ mod tests {
         assert_eq!(load_for_db(&none(), &new).expect("new"), paper);
         assert_eq!(
             score_for_db(None, &new).expect("score"),
-            crate::cli::ScoreArg::Matching
+            ScoreKind::Matching
         );
-        assert_eq!(
-            score_for_db(None, &old).expect("score"),
-            crate::cli::ScoreArg::Hybrid
-        );
-        assert!(score_for_db(Some(crate::cli::ScoreArg::Probability), &old).is_err());
+        assert_eq!(score_for_db(None, &old).expect("score"), ScoreKind::Hybrid);
+        assert!(score_for_db(Some(ScoreKind::Probability), &old).is_err());
         // A calibration (fitted after the build) supersedes the build's "matching".
         let calibration = graspmatch_core::Calibration {
             features: vec![graspmatch_core::Feature::Matching],
@@ -175,11 +156,20 @@ mod tests {
         );
         assert_eq!(
             score_for_db(None, &calibrated).expect("score"),
-            crate::cli::ScoreArg::Probability
+            ScoreKind::Probability
         );
         assert_eq!(
-            score_for_db(Some(crate::cli::ScoreArg::Matching), &calibrated).expect("score"),
-            crate::cli::ScoreArg::Matching
+            score_for_db(Some(ScoreKind::Matching), &calibrated).expect("score"),
+            ScoreKind::Matching
+        );
+        // Planning on it ranks by the build's matching score unless told otherwise.
+        assert_eq!(
+            plan_score_for_db(None, &calibrated).expect("score"),
+            ScoreKind::Matching
+        );
+        assert_eq!(
+            plan_score_for_db(Some(ScoreKind::Probability), &calibrated).expect("score"),
+            ScoreKind::Probability
         );
         // No record: the default. An unreadable record: an error naming the file.
         let bare = db_with("bare", serde_json::json!({}));

@@ -30,7 +30,7 @@ pub fn plan_params(
     candidates: usize,
     top: usize,
 ) -> anyhow::Result<PlanParams> {
-    let kind = crate::params::score_for_db(score, db)?.into();
+    let kind = graspmatch_pipeline::settings::plan_score_for_db(score.map(Into::into), db)?;
     Ok(graspmatch_pipeline::plan_params(db, kind, candidates, top)?)
 }
 
