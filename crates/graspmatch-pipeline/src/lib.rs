@@ -3,7 +3,7 @@
 //! graspmatch's pipelines as library functions, for the CLI, the Python package and any
 //! Rust program: which settings a database records and which the caller asks for
 //! ([`settings`]), building a database from meshes ([`build`]), evaluating grasps from observations ([`evaluate`]) and planning grasps
-//! on a scene ([`plan`]). No printing,
+//! on a scene ([`plan`]); the grasps and scores files of INTERFACE.md ([`files`]). No printing,
 //! no progress bars, no process exit: errors are [`PipelineError`]s whose messages are one
 //! line naming the file or value at fault.
 //!
@@ -28,6 +28,7 @@
 pub mod build;
 pub mod error;
 pub mod evaluate;
+pub mod files;
 pub mod plan;
 pub mod settings;
 

@@ -132,6 +132,13 @@ impl PoseJson {
         {
             return Err("non-finite number in a pose".into());
         }
+        // Poses are f32 inside: a number finite in f64 but not in f32 (1e39) would become
+        // infinite, and beyond 10 km from the origin f32 resolves a millimetre no more.
+        if let Some(x) = self.position.iter().find(|x| x.abs() > 1.0e4) {
+            return Err(format!(
+                "position coordinate {x} is out of range (more than 10 km from the origin)"
+            ));
+        }
         let q = self.orientation;
         let norm = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
         if (norm - 1.0).abs() > 1e-3 {
