@@ -159,6 +159,29 @@ pub enum ScoreArg {
     Probability,
 }
 
+/// `--noise`: the simulated depth camera's noise model.
+#[derive(Debug, Clone, Copy, clap::ValueEnum, PartialEq, Eq)]
+pub enum NoiseArg {
+    /// A perfect camera.
+    None,
+    /// A Kinect-class structured-light camera (1.5 mm at 1 m, 1 mm steps, 1 % dropout).
+    Kinect,
+    /// A stereo camera like the paper's: noisier, and blind along depth edges.
+    Stereo,
+}
+
+impl NoiseArg {
+    /// The noise model.
+    pub fn model(self) -> graspmatch_sensor::simulate::NoiseModel {
+        use graspmatch_sensor::simulate::NoiseModel;
+        match self {
+            NoiseArg::None => NoiseModel::none(),
+            NoiseArg::Kinect => NoiseModel::kinect(),
+            NoiseArg::Stereo => NoiseModel::stereo(),
+        }
+    }
+}
+
 /// `build-db --labels`.
 #[derive(Debug, Clone, Copy, clap::ValueEnum, PartialEq, Eq)]
 pub enum LabelsArg {
@@ -416,9 +439,9 @@ pub struct ScanArgs {
     /// What it looks at.
     #[arg(long, default_value = "0,0,0.05", value_parser = crate::sensor_args::parse_vec3_arg)]
     pub target: glam::Vec3,
-    /// Noise model: none, kinect or stereo.
-    #[arg(long, default_value = "kinect")]
-    pub noise: String,
+    /// Noise model of the simulated depth camera.
+    #[arg(long, value_enum, default_value = "kinect")]
+    pub noise: NoiseArg,
     /// Seed of the noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -595,9 +618,9 @@ pub struct PlanExperimentArgs {
     /// The score grasps are ranked by (default: the database's).
     #[arg(long, value_enum)]
     pub score: Option<ScoreArg>,
-    /// Noise model: none, kinect or stereo.
-    #[arg(long, default_value = "kinect")]
-    pub noise: String,
+    /// Noise model of the simulated depth camera.
+    #[arg(long, value_enum, default_value = "kinect")]
+    pub noise: NoiseArg,
     /// Seed of the scenes and trials.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -633,9 +656,9 @@ pub struct SceneArgs {
     /// Random grasps per scene.
     #[arg(long, default_value_t = 12)]
     pub random: usize,
-    /// Noise model: none, kinect or stereo.
-    #[arg(long, default_value = "kinect")]
-    pub noise: String,
+    /// Noise model of the simulated depth camera.
+    #[arg(long, value_enum, default_value = "kinect")]
+    pub noise: NoiseArg,
     /// Seed of the scenes, grasps and trials.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -820,9 +843,9 @@ pub struct SingleViewArgs {
     /// Good and bad grasps per scan (each).
     #[arg(long, default_value_t = 8)]
     pub per_class: usize,
-    /// Noise model: none, kinect or stereo.
-    #[arg(long, default_value = "kinect")]
-    pub noise: String,
+    /// Noise model of the simulated depth camera.
+    #[arg(long, value_enum, default_value = "kinect")]
+    pub noise: NoiseArg,
     /// Seed of the grasp choice and the noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,

@@ -353,7 +353,7 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
             planner: 32,
             perturbed: 12,
             random: 12,
-            noise: "kinect".into(),
+            noise: crate::cli::NoiseArg::Kinect,
             seed: 1,
             physics: PhysicsArgs {
                 file: None,

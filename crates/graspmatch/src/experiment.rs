@@ -140,7 +140,7 @@ pub fn collect_scenes(
 )> {
     use graspmatch_eval::generalisation::GeneralisationParams;
     let physics = crate::physics_labels::load_params(&a.physics)?;
-    let noise = crate::scan_cmd::noise_model(&a.noise)?;
+    let noise = a.noise.model();
     let objects = test_objects(Some(db), paths, held, a.scale)?;
     let params = GeneralisationParams {
         views: a.views,
@@ -269,7 +269,7 @@ pub fn plan_experiment(a: &crate::cli::PlanExperimentArgs) -> anyhow::Result<()>
     let db = Database::open(&crate::db_cmd::resolve_db(a.db.as_deref())?)?;
     let matcher = crate::evaluate::open_matcher(&db, &a.source, a.match_labels.set(), None)?;
     let physics = crate::physics_labels::load_params(&a.physics)?;
-    let noise = crate::scan_cmd::noise_model(&a.noise)?;
+    let noise = a.noise.model();
     if a.top == 0 || a.candidates == 0 {
         bail!("--top and --candidates must be at least 1");
     }
@@ -635,7 +635,7 @@ fn single_view(
     let params = SingleViewParams {
         views: a.views,
         per_class: a.per_class,
-        noise: crate::scan_cmd::noise_model(&a.noise)?,
+        noise: a.noise.model(),
         seed: a.seed,
         protocol: if a.protocol == ProtocolArg::Grasp {
             Protocol::LeaveOneGraspOut
@@ -869,7 +869,7 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
             scale: 1.0,
             views: 3,
             per_class: 8,
-            noise: "kinect".into(),
+            noise: crate::cli::NoiseArg::Kinect,
             seed: a.seed,
             protocol: ProtocolArg::Object,
             out_dir: dir.clone(),
@@ -900,7 +900,7 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
         planner: 24,
         perturbed: 8,
         random: 8,
-        noise: "kinect".into(),
+        noise: crate::cli::NoiseArg::Kinect,
         seed: a.seed,
         physics: crate::cli::PhysicsArgs {
             file: None,

@@ -5,7 +5,7 @@ use glam::Vec3;
 use graspmatch_geometry::Mesh;
 use graspmatch_geometry::stable::stable_poses;
 use graspmatch_sensor::io::{write_depth_png, write_json, write_pcd};
-use graspmatch_sensor::simulate::{NoiseModel, SimScene};
+use graspmatch_sensor::simulate::SimScene;
 use graspmatch_sensor::{Intrinsics, PoseJson, look_at};
 
 use crate::cli::ScanArgs;
@@ -36,19 +36,9 @@ pub fn place_on_table(meshes: &[Mesh], gap_m: f32) -> anyhow::Result<Vec<Mesh>> 
     Ok(placed)
 }
 
-/// The noise model named `name`.
-pub fn noise_model(name: &str) -> anyhow::Result<NoiseModel> {
-    Ok(match name {
-        "none" => NoiseModel::none(),
-        "kinect" => NoiseModel::kinect(),
-        "stereo" => NoiseModel::stereo(),
-        _ => bail!("unknown noise model '{name}' (none, kinect, stereo)"),
-    })
-}
-
 /// Runs `scan`.
 pub fn run(args: ScanArgs) -> anyhow::Result<()> {
-    let noise = noise_model(&args.noise)?;
+    let noise = args.noise.model();
     let meshes = args
         .objects
         .iter()
