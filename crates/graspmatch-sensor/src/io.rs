@@ -63,6 +63,26 @@ pub fn read_cloud(path: &Path) -> Result<CloudFile, SensorError> {
     Ok(cloud)
 }
 
+/// Whether the PCD header (the lines before `DATA`) has a `VIEWPOINT` line.
+fn header_has_viewpoint(path: &Path) -> Result<bool, SensorError> {
+    use std::io::{BufRead, Read};
+    let file = std::fs::File::open(path).map_err(io_err(path))?;
+    // A header is a few hundred bytes; 64 KiB bounds the search on a file without DATA.
+    let reader = std::io::BufReader::new(file.take(64 * 1024));
+    for line in reader.split(b'\n') {
+        let line = line.map_err(io_err(path))?;
+        let line = String::from_utf8_lossy(&line);
+        let word = line.split_whitespace().next().unwrap_or("");
+        if word.eq_ignore_ascii_case("VIEWPOINT") {
+            return Ok(true);
+        }
+        if word.eq_ignore_ascii_case("DATA") {
+            break;
+        }
+    }
+    Ok(false)
+}
+
 fn read_pcd(path: &Path) -> Result<CloudFile, SensorError> {
     use pcd_rs::{DataKind, DynReader, Field, PcdMeta};
     let meta = PcdMeta::from_path(path)
@@ -129,7 +149,11 @@ fn read_pcd(path: &Path) -> Result<CloudFile, SensorError> {
         }
     }
     let vp = &meta.viewpoint;
-    let viewpoint = {
+    // The PCD format makes VIEWPOINT optional and its parser fills in the origin when it is
+    // absent: a cloud carved from a guessed origin would be wrong, so absent means unknown.
+    let viewpoint = if !header_has_viewpoint(path)? {
+        None
+    } else {
         let q = Quat::from_xyzw(vp.qx as f32, vp.qy as f32, vp.qz as f32, vp.qw as f32);
         let t = Vec3::new(vp.tx as f32, vp.ty as f32, vp.tz as f32);
         if !(q.is_finite() && t.is_finite()) || (q.length() - 1.0).abs() > 1e-3 {

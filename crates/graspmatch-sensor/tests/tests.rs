@@ -320,6 +320,16 @@ fn files_round_trip() {
     let vp = c.viewpoint.expect("viewpoint");
     assert!((vp.translation - world_from_camera.translation).length() < 1e-5);
     assert!(vp.rotation.angle_between(world_from_camera.rotation) < 1e-4);
+    // A PCD without a VIEWPOINT line: the sensor origin is unknown, not the origin.
+    let bare = temp("bare.pcd");
+    std::fs::write(
+        &bare,
+        b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n0 0 0.5\n",
+    )
+    .expect("write");
+    let c = read_cloud(&bare).expect("bare PCD");
+    assert_eq!(c.points.len(), 1);
+    assert!(c.viewpoint.is_none());
     let ply = temp("cloud.ply");
     // Binary little-endian, one vertex with a NaN (an organised cloud's missing point).
     let mut bytes = b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n".to_vec();
