@@ -231,7 +231,7 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
     } else {
         let setting = match (&args.source.params, &args.source.preset) {
             (Some(p), _) => p.display().to_string(),
-            (None, Some(name)) => format!("preset {name}"),
+            (None, Some(p)) => format!("preset {}", p.name()),
             (None, None) => "the paper's schedule".into(),
         };
         print_table(&figures, good, &setting);

@@ -159,6 +159,39 @@ pub enum ScoreArg {
     Probability,
 }
 
+/// `--preset`: a named set of matching parameters (`graspmatch_core::MatchConfig::preset`).
+#[derive(Debug, Clone, Copy, clap::ValueEnum, PartialEq, Eq)]
+pub enum PresetArg {
+    /// The paper's parameters.
+    #[value(name = "zhang2011")]
+    Zhang2011,
+    /// The paper's on a 20 cm cube.
+    #[value(name = "zhang2011-20cm")]
+    Zhang201120cm,
+    /// 8× looser limits, a pool of 20, the collision veto.
+    #[value(name = "relaxed")]
+    Relaxed,
+    /// `relaxed` matching each query's half turn and mirror images (the default).
+    #[value(name = "relaxed-symmetric")]
+    RelaxedSymmetric,
+    /// `relaxed-symmetric` with a sharp neighbour weight.
+    #[value(name = "relaxed-symmetric-sharp")]
+    RelaxedSymmetricSharp,
+}
+
+impl PresetArg {
+    /// Its name, as `MatchConfig::preset` knows it.
+    pub fn name(self) -> &'static str {
+        match self {
+            PresetArg::Zhang2011 => "zhang2011",
+            PresetArg::Zhang201120cm => "zhang2011-20cm",
+            PresetArg::Relaxed => "relaxed",
+            PresetArg::RelaxedSymmetric => "relaxed-symmetric",
+            PresetArg::RelaxedSymmetricSharp => "relaxed-symmetric-sharp",
+        }
+    }
+}
+
 /// `--noise`: the simulated depth camera's noise model.
 #[derive(Debug, Clone, Copy, clap::ValueEnum, PartialEq, Eq)]
 pub enum NoiseArg {
@@ -460,8 +493,8 @@ pub struct ParamsSource {
     /// images: the most accurate on sampled databases, 4× the matching cost), or
     /// relaxed-symmetric-sharp (that with a sharp neighbour weight: for planner-style
     /// databases built with --refine-steps); see README.
-    #[arg(long, conflicts_with = "params")]
-    pub preset: Option<String>,
+    #[arg(long, value_enum, conflicts_with = "params")]
+    pub preset: Option<PresetArg>,
     /// A TOML file of matching parameters; unset fields keep the zhang2011 (paper's) values.
     #[arg(long, value_name = "TOML")]
     pub params: Option<PathBuf>,

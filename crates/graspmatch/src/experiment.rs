@@ -505,7 +505,7 @@ pub fn labels(db_path: &Path, dir: &Path) -> anyhow::Result<String> {
 /// parameter file's stem; empty for the paper's default.
 fn setting_label(source: &crate::cli::ParamsSource) -> String {
     match (&source.preset, &source.params) {
-        (Some(p), _) if p != "zhang2011" => p.clone(),
+        (Some(p), _) if p.name() != "zhang2011" => p.name().to_string(),
         (_, Some(f)) => f
             .file_stem()
             .map_or_else(String::new, |s| s.to_string_lossy().into_owned()),
@@ -844,11 +844,15 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
     let db = Database::open(&db_path)?;
     let meshes = meshes_for(&db, std::slice::from_ref(&objects), 1.0)?;
     let mut reports = Vec::new();
-    for preset in ["zhang2011", "relaxed-symmetric"] {
+    for preset in [
+        crate::cli::PresetArg::Zhang2011,
+        crate::cli::PresetArg::RelaxedSymmetric,
+    ] {
         let source = crate::cli::ParamsSource {
-            preset: Some(preset.into()),
+            preset: Some(preset),
             params: None,
         };
+        let preset = preset.name();
         eprintln!("graspmatch demo: experiment ideal (both protocols), parameters {preset}");
         reports.extend(ideal(&IdealArgs {
             db: db_path.clone(),

@@ -35,7 +35,7 @@ pub fn load_or(source: &ParamsSource, default: &str) -> anyhow::Result<MatchConf
                 .with_context(|| format!("{}", path.display()))?
         }
         None => {
-            let name = source.preset.as_deref().unwrap_or(default);
+            let name = source.preset.map_or(default, |p| p.name());
             match MatchConfig::preset(name) {
                 Some(c) => c.validated()?,
                 None => bail!(
@@ -121,6 +121,18 @@ mod tests {
     }
 
     #[test]
+    fn the_preset_flag_knows_every_preset_and_no_other() {
+        use clap::ValueEnum;
+        let names = MatchConfig::preset_names();
+        assert_eq!(crate::cli::PresetArg::value_variants().len(), names.len());
+        for name in names {
+            let p = crate::cli::PresetArg::from_str(name, false).expect("a --preset value");
+            assert_eq!(p.name(), *name);
+            assert!(MatchConfig::preset(p.name()).is_some());
+        }
+    }
+
+    #[test]
     fn recorded_settings_and_old_databases() {
         let recommended = MatchConfig::preset(graspmatch_core::DEFAULT_PRESET)
             .expect("preset")
@@ -187,7 +199,7 @@ mod tests {
         );
         // A named preset always wins.
         let named = ParamsSource {
-            preset: Some("zhang2011".into()),
+            preset: Some(crate::cli::PresetArg::Zhang2011),
             params: None,
         };
         assert_eq!(load_for_db(&named, &old).expect("named"), paper);
