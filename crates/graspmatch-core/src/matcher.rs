@@ -404,7 +404,11 @@ impl<'a> Matcher<'a> {
     /// nearest copy are still `keep`.
     fn keep_at(&self, level: usize, copies: usize) -> usize {
         let keep = self.config.levels[level].keep;
-        if level == 0 { keep * copies } else { keep }
+        if level == 0 {
+            keep.saturating_mul(copies)
+        } else {
+            keep
+        }
     }
 
     /// [`prune_level`](Self::prune_level) at the coarsest level over every `(entry, copy)`

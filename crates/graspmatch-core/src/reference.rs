@@ -187,7 +187,7 @@ pub fn pruned_copies(
         }
         next.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
         let keep = if level == 0 {
-            p.keep * copies.len()
+            p.keep.saturating_mul(copies.len())
         } else {
             p.keep
         };

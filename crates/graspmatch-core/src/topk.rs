@@ -23,9 +23,11 @@ pub(crate) struct TopK<T> {
 }
 
 impl<T: Keyed> TopK<T> {
-    /// Keeps the `cap` smallest (`cap` at least 1).
+    /// Keeps the `cap` smallest (`cap` at least 1). A `cap` beyond 2^40 is taken as 2^40,
+    /// more items than any database offers, so that a parameter file's `keep = 2^62` keeps
+    /// everything without overflowing the buffer arithmetic.
     pub(crate) fn new(cap: usize) -> Self {
-        let cap = cap.max(1);
+        let cap = cap.clamp(1, 1 << 40);
         Self {
             cap,
             buf: Vec::with_capacity((cap + cap / 4 + 8).min(1 << 16)),

@@ -190,3 +190,24 @@ fn excluded_entries_are_never_neighbours() {
         }
     }
 }
+
+#[test]
+fn keep_counts_far_beyond_the_database_neither_panic_nor_allocate_by_them() {
+    // A parameter file may say keep = 2^62 (or 1e9): the pools are bounded by the database,
+    // never sized by the count asked for.
+    let (_, db) = synthetic_db(30, 7);
+    for keep in [1usize << 62, 1_000_000_000] {
+        let mut config = MatchConfig::relaxed_symmetric();
+        for l in &mut config.levels {
+            l.keep = keep;
+        }
+        let m = Matcher::new(db.view(), config.clone(), &Gripper::pr2()).expect("matcher");
+        for q in queries(&config, 3, 11) {
+            for mode in [MatchMode::Pruned, MatchMode::Exhaustive] {
+                let e = m.evaluate_with(&q, mode).expect("evaluate");
+                assert!(e.neighbours.len() <= db.len());
+                assert!((0.0..=1.0).contains(&e.score));
+            }
+        }
+    }
+}
