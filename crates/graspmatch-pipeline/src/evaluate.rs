@@ -59,6 +59,38 @@ pub struct GraspResult {
     pub neighbours: Vec<Neighbour>,
 }
 
+/// Refuses matching `db` with `config` when `gripper` (the caller's, if given) is not the
+/// one the database was built for, or the parameters describe another grid than its.
+pub fn check_fits(
+    db: &Database,
+    config: &MatchConfig,
+    gripper: Option<&Gripper>,
+) -> Result<(), PipelineError> {
+    let meta = db.metadata();
+    if let Some(want) = gripper
+        && want != &meta.gripper
+    {
+        return Err(PipelineError::Invalid(format!(
+            "{}: built for the gripper '{}', not the '{}' asked for",
+            db.path().display(),
+            meta.gripper.name,
+            want.name
+        )));
+    }
+    let spec = config.spec()?;
+    if spec != meta.spec {
+        return Err(PipelineError::Invalid(format!(
+            "{}: built for a {} m grid at {:?} cells; the matching parameters ask for {} m at {:?}",
+            db.path().display(),
+            meta.spec.side_m(),
+            meta.spec.levels(),
+            spec.side_m(),
+            spec.levels()
+        )));
+    }
+    Ok(())
+}
+
 /// A database with the settings to score grasps against it.
 #[derive(Debug, Clone)]
 pub struct Evaluator {
@@ -76,28 +108,7 @@ impl Evaluator {
     /// parameters must describe the database's).
     pub fn new(db: Arc<Database>, options: EvaluatorOptions) -> Result<Self, PipelineError> {
         let config = config_for_db(&db, options.config)?;
-        let meta = db.metadata();
-        if let Some(want) = &options.gripper
-            && want != &meta.gripper
-        {
-            return Err(PipelineError::Invalid(format!(
-                "{}: built for the gripper '{}', not the '{}' asked for",
-                db.path().display(),
-                meta.gripper.name,
-                want.name
-            )));
-        }
-        let spec = config.spec()?;
-        if spec != meta.spec {
-            return Err(PipelineError::Invalid(format!(
-                "{}: built for a {} m grid at {:?} cells; the matching parameters ask for {} m at {:?}",
-                db.path().display(),
-                meta.spec.side_m(),
-                meta.spec.levels(),
-                spec.side_m(),
-                spec.levels()
-            )));
-        }
+        check_fits(&db, &config, options.gripper.as_ref())?;
         let rule = ScoreRule::for_db(score_for_db(options.score, &db)?, &db)?;
         // The label set must exist (a physics set needs physics labels).
         db.view_for(options.labels)?;

@@ -1,6 +1,5 @@
 //! `graspmatch evaluate`: grasps in, one score per grasp out.
 
-use anyhow::bail;
 use graspmatch_core::{MatchMode, Matcher};
 use graspmatch_db::Database;
 
@@ -16,30 +15,13 @@ pub fn open_matcher<'a>(
     gripper: Option<&str>,
 ) -> anyhow::Result<Matcher<'a>> {
     let config = crate::params::load_for_db(source, db)?;
-    let meta = db.metadata();
-    if let Some(g) = gripper {
-        let want = crate::gripper_arg::load(g)?;
-        if want != meta.gripper {
-            bail!(
-                "{}: built for the gripper '{}', not the '{}' asked for",
-                db.path().display(),
-                meta.gripper.name,
-                want.name
-            );
-        }
-    }
-    let spec = config.spec()?;
-    if spec != meta.spec {
-        bail!(
-            "{}: built for a {} m grid at {:?} cells; the matching parameters ask for {} m at {:?}",
-            db.path().display(),
-            meta.spec.side_m(),
-            meta.spec.levels(),
-            spec.side_m(),
-            spec.levels()
-        );
-    }
-    Ok(Matcher::new(db.view_for(labels)?, config, &meta.gripper)?)
+    let want = gripper.map(crate::gripper_arg::load).transpose()?;
+    graspmatch_pipeline::evaluate::check_fits(db, &config, want.as_ref())?;
+    Ok(Matcher::new(
+        db.view_for(labels)?,
+        config,
+        &db.metadata().gripper,
+    )?)
 }
 
 /// Runs `evaluate`: the pipeline's [`graspmatch_pipeline::Evaluator`] on the grasps file
