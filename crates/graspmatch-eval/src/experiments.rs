@@ -37,9 +37,36 @@ pub enum ExperimentError {
     /// The database file.
     #[error(transparent)]
     Db(#[from] graspmatch_db::DbError),
+    /// A pipeline (settings, meshes, database build) refused its input.
+    #[error(transparent)]
+    Pipeline(#[from] graspmatch_pipeline::PipelineError),
+    /// The physics trial's parameters cannot be used.
+    #[error(transparent)]
+    Physics(#[from] graspmatch_physics::PhysicsError),
+    /// A plot could not be drawn or written.
+    #[error(transparent)]
+    Plot(#[from] crate::plots::PlotError),
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
     /// Anything else, said in full (physics set-up of a named object, ...).
     #[error("{0}")]
     Other(String),
+}
+
+impl ExperimentError {
+    /// An I/O error on `path`.
+    pub fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> Self + '_ {
+        move |source| ExperimentError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
 }
 
 /// Which grasps are left out of the database when a grasp is scored.

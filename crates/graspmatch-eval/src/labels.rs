@@ -8,6 +8,14 @@ use serde::Serialize;
 
 use crate::metrics::{Scored, roc_auc};
 
+/// The confusion table of the metric against physics, as Markdown (four lines).
+pub fn confusion_table(c: &Confusion) -> String {
+    format!(
+        "| metric \\ physics | held | dropped |\n|---|---:|---:|\n| good (energy ≤ 10) | {} | {} |\n| bad (energy > 10) | {} | {} |\n",
+        c.good_held, c.good_dropped, c.bad_held, c.bad_dropped
+    )
+}
+
 /// One grasp with both labels.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct LabelPair {
@@ -188,18 +196,7 @@ pub fn markdown(title: &str, a: &Agreement) -> String {
         a.colliding,
         c.total()
     );
-    let _ = writeln!(s, "| metric \\ physics | held | dropped |");
-    let _ = writeln!(s, "|---|---:|---:|");
-    let _ = writeln!(
-        s,
-        "| good (energy ≤ 10) | {} | {} |",
-        c.good_held, c.good_dropped
-    );
-    let _ = writeln!(
-        s,
-        "| bad (energy > 10) | {} | {} |\n",
-        c.bad_held, c.bad_dropped
-    );
+    let _ = writeln!(s, "{}", confusion_table(c));
     let _ = writeln!(
         s,
         "Agreement {}, Cohen's kappa {:.2}; the metric's ROC AUC at predicting a hold {}.\n",

@@ -13,4 +13,6 @@ pub mod metrics;
 pub mod planning;
 pub mod plots;
 pub mod report;
+pub mod runs;
+pub mod scenes;
 pub mod tune;

@@ -148,3 +148,58 @@ fn fibonacci(k: usize, n: usize) -> Vec3 {
     let phi = golden * k as f32;
     Vec3::new(r * phi.cos(), r * phi.sin(), z)
 }
+
+/// `meshes` on the table `z = 0`, each in its most probable resting pose, side by side
+/// along `y` with `gap_m` (metres) between their bounds, centred on the origin: the scene
+/// of `graspmatch scan` and of the benchmarks.
+pub fn place_on_table(meshes: &[Mesh], gap_m: f32) -> Result<Vec<Mesh>, GeometryError> {
+    let mut placed = Vec::new();
+    for m in meshes {
+        let pose = stable_poses(m, 1, 0.0)?
+            .first()
+            .map(|p| p.table_from_object)
+            .ok_or_else(|| GeometryError::InvalidMesh("no resting pose".into()))?;
+        placed.push(m.transformed(|v| pose.transform_point(v)));
+    }
+    let widths: Vec<f32> = placed
+        .iter()
+        .map(|m| m.bounds().1.y - m.bounds().0.y)
+        .collect();
+    let total: f32 = widths.iter().sum::<f32>() + gap_m * (placed.len().saturating_sub(1)) as f32;
+    let mut y = -0.5 * total;
+    for (m, w) in placed.iter_mut().zip(&widths) {
+        let (lo, hi) = m.bounds();
+        let shift = Vec3::new(-0.5 * (lo.x + hi.x), y - lo.y, 0.0);
+        *m = m.translated(shift);
+        y += w + gap_m;
+    }
+    Ok(placed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn objects_placed_on_the_table_rest_on_it_side_by_side_with_the_gap() {
+        let meshes = [
+            Mesh::cuboid(Vec3::new(0.02, 0.03, 0.05)),
+            Mesh::cylinder(0.03, 0.12, 32),
+        ];
+        let placed = place_on_table(&meshes, 0.05).expect("placed");
+        assert_eq!(placed.len(), 2);
+        let (a, b) = (placed[0].bounds(), placed[1].bounds());
+        for (lo, hi) in [a, b] {
+            assert!(lo.z.abs() < 1e-4, "rests on z = 0: {lo}");
+            assert!((lo.x + hi.x).abs() < 1e-4, "centred in x");
+        }
+        assert!((b.0.y - a.1.y - 0.05).abs() < 1e-4, "gap {}", b.0.y - a.1.y);
+        assert!((a.0.y + b.1.y).abs() < 1e-4, "centred in y");
+        // Each rests in its most probable pose: the height that pose gives.
+        for (m, p) in meshes.iter().zip(&placed) {
+            let pose = stable_poses(m, 1, 0.0).expect("poses")[0].table_from_object;
+            let rested = m.transformed(|v| pose.transform_point(v)).bounds();
+            assert!((rested.1.z - p.bounds().1.z).abs() < 1e-5);
+        }
+    }
+}

@@ -20,6 +20,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::PipelineError;
+use crate::progress::{Progress, Stage};
 use crate::settings::{SETTINGS_VERSION, ScoreKind};
 
 /// Mesh file extensions a folder is searched for.
@@ -87,6 +88,12 @@ pub fn object_seed(seed: u64, src: &SourceMesh) -> u64 {
     seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ digest
 }
 
+/// The digest a database records of a mesh file's bytes (CRC-32, 8 hex digits): how a
+/// benchmark knows a mesh is, or is not, one the database was built from.
+pub fn mesh_digest(bytes: &[u8]) -> String {
+    format!("{:08x}", crc32fast::hash(bytes))
+}
+
 /// Which labels a database is built with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -137,47 +144,6 @@ pub struct BuildRequest {
     /// `(index, count)` when this is one shard of a build (recorded, for `db merge`).
     pub shard: Option<(usize, usize)>,
 }
-
-/// One stage of a build, for progress.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Stage {
-    /// Objects sampled, judged and voxelised.
-    Objects,
-    /// Physics trials.
-    PhysicsTrials,
-}
-
-impl Stage {
-    /// Its name: `objects`, `physics trials`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Stage::Objects => "objects",
-            Stage::PhysicsTrials => "physics trials",
-        }
-    }
-}
-
-/// Where a build reports its progress (called from worker threads).
-pub trait Progress: Sync {
-    /// `stage` starts with `total` steps.
-    fn begin(&self, stage: Stage, total: u64) {
-        let _ = (stage, total);
-    }
-    /// One step of `stage` is done (`what`: the object's name, when it is one).
-    fn step(&self, stage: Stage, what: Option<&str>) {
-        let _ = (stage, what);
-    }
-    /// `stage` is over.
-    fn end(&self, stage: Stage) {
-        let _ = stage;
-    }
-}
-
-/// No progress reported.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Silent;
-
-impl Progress for Silent {}
 
 /// One object of a built database.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -288,7 +254,7 @@ pub fn build_database(
                 || f.display().to_string(),
                 |n| n.to_string_lossy().into_owned(),
             ),
-            digest: format!("{:08x}", crc32fast::hash(&bytes)),
+            digest: mesh_digest(&bytes),
             hash: "crc32".into(),
         });
     }

@@ -30,10 +30,12 @@ pub mod error;
 pub mod evaluate;
 pub mod files;
 pub mod plan;
+pub mod progress;
 pub mod settings;
 
-pub use build::{BuildReport, BuildRequest, Labels, Progress, Stage, build_database};
+pub use build::{BuildReport, BuildRequest, Labels, build_database};
 pub use error::PipelineError;
 pub use evaluate::{Evaluator, EvaluatorOptions, GraspResult};
 pub use plan::{PlanOrPipeline, plan_params};
+pub use progress::{Progress, Silent, Stage};
 pub use settings::{ScoreKind, ScoreRule};

@@ -1,7 +1,7 @@
 //! The settings a database records and the ones a caller asks for: matching parameters,
 //! the calibration, and which score to report.
 
-use graspmatch_core::{Calibration, Evaluation, MatchConfig};
+use graspmatch_core::{Calibration, Evaluation, Gripper, MatchConfig};
 use graspmatch_db::Database;
 use serde::{Deserialize, Serialize};
 
@@ -204,4 +204,39 @@ impl ScoreRule {
             }),
         }
     }
+}
+
+/// The gripper `arg` names: a preset (`pr2`, `franka`, `robotiq-2f85`) or a `.toml` /
+/// `.json` file with the fields of [`Gripper`], validated. Errors name the file.
+pub fn load_gripper(arg: &str) -> Result<Gripper, PipelineError> {
+    if let Some(g) = Gripper::preset(arg) {
+        return Ok(g);
+    }
+    let path = std::path::Path::new(arg);
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    let read = || {
+        std::fs::read_to_string(path).map_err(|source| PipelineError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+    };
+    let gripper: Gripper = match ext.as_deref() {
+        Some("toml") => toml::from_str(&read()?).map_err(|e| {
+            PipelineError::Invalid(format!("{arg}: not a gripper: {}", e.message()))
+        })?,
+        Some("json") => serde_json::from_str(&read()?)
+            .map_err(|e| PipelineError::Invalid(format!("{arg}: not a gripper: {e}")))?,
+        _ => {
+            return Err(PipelineError::Invalid(format!(
+                "unknown gripper '{arg}': a preset ({}) or a .toml/.json file",
+                Gripper::preset_names().join(", ")
+            )));
+        }
+    };
+    gripper
+        .validate()
+        .map_err(|e| PipelineError::Invalid(format!("{arg}: {e}")))?;
+    Ok(gripper)
 }

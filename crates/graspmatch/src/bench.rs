@@ -293,8 +293,8 @@ struct ExtractFigures {
     ms_evaluate: f64,
 }
 
-/// A simulated tabletop scene of generated objects, one 640x480 view, and `count`
-/// antipodal grasps on the objects.
+/// The benchmark scene ([`graspmatch_eval::scenes::tabletop`]) with `count` grasps named
+/// `g0`, `g1`, ...
 pub fn bench_scene(
     count: usize,
 ) -> anyhow::Result<(
@@ -302,52 +302,17 @@ pub fn bench_scene(
     graspmatch_geometry::Pose,
     Vec<crate::grasps_io::Grasp>,
 )> {
-    use glam::Vec3;
-    use graspmatch_geometry::Mesh;
-    use graspmatch_geometry::sampling::{SamplingParams, antipodal};
-    use graspmatch_sensor::simulate::{NoiseModel, SimScene};
-    use graspmatch_sensor::{Intrinsics, View, look_at};
-    use rand::SeedableRng;
-
-    let meshes = [
-        Mesh::cuboid(Vec3::new(0.02, 0.03, 0.05)),
-        Mesh::cylinder(0.03, 0.12, 48),
-        Mesh::sphere(0.035, 3),
-    ];
-    let placed = crate::scan_cmd::place_on_table(&meshes, 0.05)?;
-    let sim = SimScene::new(&placed, Some(0.0))?;
-    let camera = look_at(Vec3::new(0.6, -0.3, 0.5), Vec3::new(0.0, 0.0, 0.05));
-    let image = sim.render(&Intrinsics::vga(), &camera, &NoiseModel::kinect(), 1);
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-    let mut grasps = Vec::with_capacity(count);
-    let all = sim.scene().mesh().clone();
-    let areas = all.area_table();
-    let gripper = Gripper::pr2();
-    let mut tries = 0;
-    while grasps.len() < count && tries < 100 * count {
-        tries += 1;
-        if let Some(pose) = antipodal(
-            &all,
-            &areas,
-            sim.scene(),
-            &gripper,
-            &SamplingParams::default(),
-            &mut rng,
-        ) {
-            grasps.push(crate::grasps_io::Grasp {
-                id: format!("g{}", grasps.len()),
-                pose,
-            });
-        }
-    }
-    Ok((
-        View::Depth {
-            image,
-            world_from_camera: camera,
-        },
-        camera,
-        grasps,
-    ))
+    let s = graspmatch_eval::scenes::tabletop(count)?;
+    let grasps = s
+        .grasps
+        .into_iter()
+        .enumerate()
+        .map(|(i, pose)| crate::grasps_io::Grasp {
+            id: format!("g{i}"),
+            pose,
+        })
+        .collect();
+    Ok((s.view, s.world_from_camera, grasps))
 }
 
 /// Runs `bench extract`.

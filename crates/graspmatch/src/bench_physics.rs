@@ -54,7 +54,7 @@ struct Job {
 pub fn run(args: BenchPhysicsArgs) -> anyhow::Result<()> {
     let params = crate::physics_labels::load_params(&args.physics)?;
     let meshes: Vec<Mesh> = if args.objects.is_empty() {
-        crate::experiment::household_shapes()
+        graspmatch_eval::runs::demo::household_shapes()
             .into_iter()
             .map(|(_, m)| m)
             .collect()

@@ -980,8 +980,8 @@ pub struct PlanArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Only grasp points inside this box: xmin,ymin,zmin,xmax,ymax,zmax (world frame).
-    #[arg(long, value_delimiter = ',', num_args = 6)]
-    pub region: Option<Vec<f32>>,
+    #[arg(long, value_parser = parse_region, allow_hyphen_values = true)]
+    pub region: Option<Region>,
     /// Only grasp this object cluster (0 = the largest).
     #[arg(long)]
     pub cluster: Option<usize>,
@@ -1073,5 +1073,66 @@ mod tests {
         for bad in ["0/8", "9/8", "8", "a/b", "1/0", ""] {
             assert!(bad.parse::<Shard>().is_err(), "{bad}");
         }
+    }
+}
+
+/// `plan --region`: a box in the world frame, metres, `[min, max]` corners.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Region(pub [[f32; 3]; 2]);
+
+/// Parses `xmin,ymin,zmin,xmax,ymax,zmax`: six finite numbers, each min at most its max.
+pub fn parse_region(s: &str) -> Result<Region, String> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("not a number in '{s}': {e}"))?;
+    match v[..] {
+        [x0, y0, z0, x1, y1, z1]
+            if v.iter().all(|x| x.is_finite()) && x0 <= x1 && y0 <= y1 && z0 <= z1 =>
+        {
+            Ok(Region([[x0, y0, z0], [x1, y1, z1]]))
+        }
+        _ => Err(format!(
+            "'{s}': needs xmin,ymin,zmin,xmax,ymax,zmax (six finite numbers, min <= max)"
+        )),
+    }
+}
+
+#[cfg(test)]
+mod region_tests {
+    use super::*;
+
+    #[test]
+    fn regions_are_six_finite_numbers_with_min_at_most_max() {
+        assert_eq!(
+            parse_region("-0.1,-0.2,0,0.1,0.2,0.3"),
+            Ok(Region([[-0.1, -0.2, 0.0], [0.1, 0.2, 0.3]]))
+        );
+        for bad in [
+            "1,2,3",
+            "0,0,0,1,1,NaN",
+            "0,0,0,1,1,inf",
+            "1,0,0,0,1,1",
+            "a,b,c,d,e,f",
+            "",
+        ] {
+            let e = parse_region(bad).expect_err(bad);
+            assert!(e.contains(bad) || bad.is_empty(), "{e}");
+        }
+        // The flag takes negative corners.
+        let cli = Cli::try_parse_from([
+            "graspmatch",
+            "plan",
+            "--cloud",
+            "c.pcd",
+            "--region",
+            "-1,-1,-1,1,1,1",
+        ])
+        .expect("parsed");
+        let Command::Plan(p) = cli.command else {
+            panic!("plan")
+        };
+        assert_eq!(p.region, Some(Region([[-1.0; 3], [1.0; 3]])));
     }
 }

@@ -20,7 +20,9 @@ pub fn run(cmd: DbCommand) -> anyhow::Result<()> {
             Ok(())
         }
         DbCommand::Merge(args) => merge(args),
-        DbCommand::Calibrate(args) => crate::experiment::calibrate(&args),
+        DbCommand::Calibrate(args) => {
+            crate::experiment::calibrate(&crate::experiment::calibrate_request(&args)?)
+        }
         DbCommand::Default(args) => default_db(&args),
     }
 }
@@ -251,7 +253,7 @@ pub fn resolve_db(given: Option<&std::path::Path>) -> anyhow::Result<std::path::
 
 /// `db default`: builds (or finds) the cached general-purpose database of a gripper.
 pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
-    use crate::cli::{BuildDbArgs, CalibrateArgs, LabelsArg, ParamsSource, PhysicsArgs};
+    use crate::cli::LabelsArg;
     if a.objects < 13 || a.objects > 100_000 {
         bail!(
             "--objects must be 13 to 100000 (one of each family at least), got {}",
@@ -288,36 +290,28 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
         default_name(&a.gripper, a.objects)
     ));
     eprintln!("graspmatch db default: building {}", raw.display());
-    let source = ParamsSource {
-        preset: None,
-        params: None,
-    };
-    crate::build_db::run(BuildDbArgs {
-        objects: vec![objects.clone()],
-        out: raw.clone(),
-        gripper: a.gripper.clone(),
-        seed: 1,
-        shard: None,
-        scale: 1.0,
-        no_support_plane: false,
-        good: None,
-        bad: None,
-        colliding: None,
-        max_candidates: None,
-        refine_steps: None,
-        dataset: None,
-        labels: match a.labels {
-            LabelsArg::Metric => LabelsArg::Metric,
-            // Stored first, so that matching uses them.
-            _ => LabelsArg::Physics,
+    let build = graspmatch_pipeline::build_database(
+        &graspmatch_pipeline::BuildRequest {
+            files: graspmatch_pipeline::build::collect_meshes(std::slice::from_ref(&objects))?,
+            out: raw.clone(),
+            gripper: crate::gripper_arg::load(&a.gripper)?,
+            config: graspmatch_pipeline::settings::preset(graspmatch_core::DEFAULT_PRESET)?,
+            dataset: graspmatch_geometry::dataset::DatasetParams::default(),
+            labels: match a.labels {
+                LabelsArg::Metric => graspmatch_pipeline::Labels::Metric,
+                // Stored first, so that matching uses them.
+                _ => graspmatch_pipeline::Labels::Physics,
+            },
+            physics: Some(graspmatch_physics::PhysicsParams::default()),
+            scale: 1.0,
+            seed: 1,
+            score: None,
+            shard: None,
         },
-        physics: PhysicsArgs {
-            file: None,
-            trials: None,
-        },
-        score: None,
-        source: source.clone(),
-    })?;
+        &crate::progress::Bars::default(),
+        &crate::build_db::interrupt_flag(),
+    )?;
+    crate::build_db::print_report(&build, &raw);
     // Calibrate on two objects of each family that the database holds (the builder skips
     // objects with no grasp at all).
     let held: std::collections::HashSet<String> = Database::open(&raw)?
@@ -341,27 +335,20 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
         "graspmatch db default: calibrating on {} of its objects (one noisy view each, physics trials)",
         calibration_objects.len()
     );
-    let r = crate::experiment::calibrate(&CalibrateArgs {
+    let r = crate::experiment::calibrate(&graspmatch_eval::runs::calibrate::CalibrateRequest {
         db: raw.clone(),
         objects: calibration_objects,
-        out: path.clone(),
+        scenes: graspmatch_eval::runs::benchmark::SceneRequest {
+            params: graspmatch_eval::generalisation::GeneralisationParams {
+                views: 2,
+                object_counts: Vec::new(),
+                ..Default::default()
+            },
+            ..Default::default()
+        },
         tune: a.tune,
         tune_report: None,
-        scenes: crate::cli::SceneArgs {
-            scale: 1.0,
-            views: 2,
-            planner: 32,
-            perturbed: 12,
-            random: 12,
-            noise: crate::cli::NoiseArg::Kinect,
-            seed: 1,
-            physics: PhysicsArgs {
-                file: None,
-                trials: None,
-            },
-            match_labels: crate::cli::MatchLabelsArg::Stored,
-            source,
-        },
+        out: path.clone(),
     });
     let _ = std::fs::remove_file(&raw);
     r?;

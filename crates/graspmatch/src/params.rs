@@ -55,8 +55,6 @@ pub fn print(args: ParamsArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-pub use graspmatch_pipeline::settings::SETTINGS_VERSION;
-
 /// The parameters for matching against `db`: those `source` names when it names any, else
 /// the ones the database records (version 2 on), else [`graspmatch_core::DEFAULT_PRESET`]
 /// (`graspmatch_pipeline::settings::config_for_db`). A record that cannot be read is an
@@ -96,7 +94,7 @@ mod tests {
     use graspmatch_core::{GridDatabase, Gripper, Pyramid, TriGrid};
     use graspmatch_db::{DbMetadata, EntryMeta};
     use graspmatch_pipeline::ScoreKind;
-    use graspmatch_pipeline::settings::{plan_score_for_db, score_for_db};
+    use graspmatch_pipeline::settings::{SETTINGS_VERSION, plan_score_for_db, score_for_db};
 
     /// A one-grid database whose build record is `build`.
     fn db_with(name: &str, build: serde_json::Value) -> graspmatch_db::Database {

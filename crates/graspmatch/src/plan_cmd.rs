@@ -43,19 +43,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
     if args.top == 0 || args.candidates == 0 {
         bail!("--top and --candidates must be at least 1");
     }
-    let region = match &args.region {
-        Some(r)
-            if r.len() == 6
-                && r.iter().all(|x| x.is_finite())
-                && r[0] <= r[3]
-                && r[1] <= r[4]
-                && r[2] <= r[5] =>
-        {
-            Some([[r[0], r[1], r[2]], [r[3], r[4], r[5]]])
-        }
-        Some(_) => bail!("--region needs xmin,ymin,zmin,xmax,ymax,zmax with min <= max"),
-        None => None,
-    };
+    let region = args.region.map(|r| r.0);
     let base = plan_params(&db, args.score, args.candidates, args.top)?;
     let min_score = args.min_score.unwrap_or(base.min_score);
     if !(0.0..=1.0).contains(&min_score) {

@@ -37,6 +37,10 @@ impl graspmatch_pipeline::Progress for Bars {
         }
     }
 
+    fn note(&self, message: &str) {
+        eprintln!("graspmatch {message}");
+    }
+
     fn end(&self, _stage: graspmatch_pipeline::Stage) {
         if let Ok(mut b) = self.bar.lock()
             && let Some(b) = b.take()

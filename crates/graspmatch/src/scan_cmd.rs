@@ -1,40 +1,13 @@
 //! `graspmatch scan`: a simulated depth camera looking at meshes on a table.
 
 use anyhow::{Context, bail};
-use glam::Vec3;
 use graspmatch_geometry::Mesh;
-use graspmatch_geometry::stable::stable_poses;
+use graspmatch_geometry::stable::place_on_table;
 use graspmatch_sensor::io::{write_depth_png, write_json, write_pcd};
 use graspmatch_sensor::simulate::SimScene;
 use graspmatch_sensor::{Intrinsics, PoseJson, look_at};
 
 use crate::cli::ScanArgs;
-
-/// Places `meshes` on the table `z = 0`, each in its most probable resting pose, side by
-/// side along `y` with `gap_m` between their bounds, centred on the origin.
-pub fn place_on_table(meshes: &[Mesh], gap_m: f32) -> anyhow::Result<Vec<Mesh>> {
-    let mut placed = Vec::new();
-    for m in meshes {
-        let pose = stable_poses(m, 1, 0.0)?
-            .first()
-            .map(|p| p.table_from_object)
-            .context("no resting pose")?;
-        placed.push(m.transformed(|v| pose.transform_point(v)));
-    }
-    let widths: Vec<f32> = placed
-        .iter()
-        .map(|m| m.bounds().1.y - m.bounds().0.y)
-        .collect();
-    let total: f32 = widths.iter().sum::<f32>() + gap_m * (placed.len().saturating_sub(1)) as f32;
-    let mut y = -0.5 * total;
-    for (m, w) in placed.iter_mut().zip(&widths) {
-        let (lo, hi) = m.bounds();
-        let shift = Vec3::new(-0.5 * (lo.x + hi.x), y - lo.y, 0.0);
-        *m = m.translated(shift);
-        y += w + gap_m;
-    }
-    Ok(placed)
-}
 
 /// Runs `scan`.
 pub fn run(args: ScanArgs) -> anyhow::Result<()> {
