@@ -23,10 +23,13 @@ pub struct BenchFigures {
     pub db_grids: usize,
     /// CDR bytes to the message struct.
     pub ms_deserialise: f64,
-    /// The message to a view in the planning frame, and the view prepared for extraction.
+    /// The message to a view in the planning frame (points decoded and moved).
     pub ms_view: f64,
     /// Message handling: the two above.
     pub ms_message: f64,
+    /// The view prepared for ray tracing (its range image and index; `graspmatch plan`
+    /// does the same with a cloud it reads).
+    pub ms_prepare: f64,
     /// The plan (as `graspmatch plan` computes it).
     pub ms_plan: f64,
     /// Grasps returned.
@@ -145,10 +148,18 @@ pub fn run(
         .map_err(|e| NodeError::Dds(format!("CDR: {e}")))?;
     let ms_deserialise = t.elapsed().as_secs_f64() * 1e3;
     let t = Instant::now();
-    let points = node
-        .on_cloud(&msg)
+    let view = node
+        .cloud_view(&msg)
         .map_err(|e| NodeError::Dds(e.to_string()))?;
     let ms_view = t.elapsed().as_secs_f64() * 1e3;
+    let points = match &view {
+        View::Cloud { points, .. } => points.len(),
+        View::Depth { .. } => 0,
+    };
+    let t = Instant::now();
+    node.push_view(msg.header.stamp, view)
+        .map_err(|e| NodeError::Dds(e.to_string()))?;
+    let ms_prepare = t.elapsed().as_secs_f64() * 1e3;
     let t = Instant::now();
     let resp = node.plan(&PlanGraspsRequest {
         cluster: -1,
@@ -166,6 +177,7 @@ pub fn run(
         ms_deserialise,
         ms_view,
         ms_message: ms_deserialise + ms_view,
+        ms_prepare,
         ms_plan,
         grasps: resp.grasps.len(),
     })

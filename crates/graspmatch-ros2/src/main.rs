@@ -109,7 +109,7 @@ fn bench(args: &[String]) -> Result<(), String> {
     } else {
         println!(
             "bench ros2 (640x480 PointCloud2, {} points, {} bytes; {} grids, {} candidates): \
-             message handling {:.1} ms (CDR {:.1} + view {:.1}); plan {:.0} ms; {} grasps",
+             message handling {:.1} ms (CDR {:.1} + view {:.1}); then as `plan`: prepare {:.0} ms + plan {:.0} ms; {} grasps",
             f.points,
             f.message_bytes,
             f.db_grids,
@@ -117,6 +117,7 @@ fn bench(args: &[String]) -> Result<(), String> {
             f.ms_message,
             f.ms_deserialise,
             f.ms_view,
+            f.ms_prepare,
             f.ms_plan,
             f.grasps
         );

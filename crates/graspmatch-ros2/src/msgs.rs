@@ -408,3 +408,68 @@ messages!(
 pub fn type_name(package: &str, name: &str) -> MessageTypeName {
     MessageTypeName::new(package, name)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Field names of a `.msg` part (or a `.srv` half), in order.
+    fn fields(text: &str) -> Vec<String> {
+        text.lines()
+            .map(|l| l.split('#').next().unwrap_or("").trim())
+            .filter(|l| !l.is_empty())
+            .filter_map(|l| l.split_whitespace().nth(1).map(String::from))
+            .collect()
+    }
+
+    /// A struct's serde field names, in order.
+    fn keys<T: Serialize + Default>() -> Vec<String> {
+        match serde_json::to_value(T::default()) {
+            Ok(serde_json::Value::Object(m)) => m.keys().cloned().collect(),
+            other => panic!("not a struct: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_rust_types_are_the_interface_package_s_definitions() {
+        let msg = include_str!("../graspmatch_msgs/msg/ScoredGrasp.msg");
+        assert_eq!(fields(msg), keys::<ScoredGrasp>());
+        for (srv, req, resp) in [
+            (
+                include_str!("../graspmatch_msgs/srv/PlanGrasps.srv"),
+                keys::<PlanGraspsRequest>(),
+                keys::<PlanGraspsResponse>(),
+            ),
+            (
+                include_str!("../graspmatch_msgs/srv/EvaluateGrasps.srv"),
+                keys::<EvaluateGraspsRequest>(),
+                keys::<EvaluateGraspsResponse>(),
+            ),
+        ] {
+            let (a, b) = srv.split_once("\n---\n").expect("request --- response");
+            assert_eq!(fields(a), req);
+            assert_eq!(fields(b), resp);
+        }
+    }
+
+    #[test]
+    fn cdr_round_trips_and_strings_carry_their_nul() {
+        let r = PlanGraspsResponse {
+            success: true,
+            message: "ok".into(),
+            grasps: vec![ScoredGrasp {
+                score: 0.5,
+                status: "matched".into(),
+                ..ScoredGrasp::default()
+            }],
+            ..PlanGraspsResponse::default()
+        };
+        let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&r).expect("cdr");
+        // bool, then the string's length 3 ("ok" and its NUL) at offset 4.
+        assert_eq!(&bytes[..11], &[1, 0, 0, 0, 3, 0, 0, 0, b'o', b'k', 0]);
+        let (back, _) =
+            cdr_encoding::from_bytes::<PlanGraspsResponse, byteorder::LittleEndian>(&bytes)
+                .expect("back");
+        assert_eq!(back, r);
+    }
+}

@@ -138,14 +138,15 @@ impl GraspNode {
         Ok(())
     }
 
-    /// Takes a cloud as the newest view (in the planning frame); returns its point count.
-    pub fn on_cloud(&mut self, msg: &PointCloud2) -> Result<usize, ConvertError> {
+    /// A cloud as a view in the planning frame (its points moved there from the message's
+    /// frame, the sensor origin with them), not yet kept.
+    pub fn cloud_view(&self, msg: &PointCloud2) -> Result<View, ConvertError> {
         let c = cloud_points(msg)?;
         if c.points.is_empty() {
             return Err(ConvertError("PointCloud2 has no finite point".into()));
         }
         let frame = &msg.header.frame_id;
-        let view = if frame.trim_start_matches('/') == self.params.planning_frame
+        if frame.trim_start_matches('/') == self.params.planning_frame
             || (frame.is_empty() && self.params.cloud_origin.is_some())
         {
             let Some(o) = self.params.cloud_origin else {
@@ -154,21 +155,31 @@ impl GraspNode {
                     self.params.planning_frame
                 )));
             };
-            View::Cloud {
+            return Ok(View::Cloud {
                 points: c.points,
                 origin: Vec3::new(o[0] as f32, o[1] as f32, o[2] as f32),
-            }
-        } else {
-            let planning_from_sensor = self.planning_from(frame)?;
-            View::Cloud {
-                points: c
-                    .points
-                    .iter()
-                    .map(|p| planning_from_sensor.transform_point(*p))
-                    .collect(),
-                origin: planning_from_sensor.translation,
-            }
-        };
+            });
+        }
+        let planning_from_sensor = self.planning_from(frame)?;
+        Ok(View::Cloud {
+            points: c
+                .points
+                .iter()
+                .map(|p| planning_from_sensor.transform_point(*p))
+                .collect(),
+            origin: planning_from_sensor.translation,
+        })
+    }
+
+    /// Keeps `view` as the newest (the oldest beyond `fuse_views` dropped) and prepares
+    /// the views kept for extraction.
+    pub fn push_view(&mut self, stamp: Time, view: View) -> Result<(), ConvertError> {
+        self.push(stamp, view)
+    }
+
+    /// Takes a cloud as the newest view (in the planning frame); returns its point count.
+    pub fn on_cloud(&mut self, msg: &PointCloud2) -> Result<usize, ConvertError> {
+        let view = self.cloud_view(msg)?;
         let n = match &view {
             View::Cloud { points, .. } => points.len(),
             View::Depth { .. } => 0,
@@ -424,4 +435,165 @@ pub fn pose7(p: &[f64; 7]) -> Result<Pose, ConvertError> {
     }
     .to_pose()
     .map_err(ConvertError)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msgs::{Point, Quaternion};
+
+    fn node(path: &std::path::Path, sensor_pose: Option<[f64; 7]>) -> GraspNode {
+        GraspNode::new(NodeParams {
+            database: Some(path.to_path_buf()),
+            sensor_pose,
+            fuse_views: 2,
+            candidates: 60,
+            top_k: 3,
+            ..NodeParams::default()
+        })
+        .expect("node")
+    }
+
+    #[test]
+    fn clouds_become_planning_frame_views_that_plan_and_evaluate_as_the_library_does() {
+        let path = std::env::temp_dir().join(format!("gm-ros2-node-{}.gmdb", std::process::id()));
+        crate::bench::synthetic_db(&path, 300).expect("db");
+        let (cloud, world_from_camera) = crate::bench::scene_cloud().expect("scene");
+        let j = graspmatch_sensor::PoseJson::from_pose(&world_from_camera);
+        let pose7 = [
+            j.position[0],
+            j.position[1],
+            j.position[2],
+            j.orientation[0],
+            j.orientation[1],
+            j.orientation[2],
+            j.orientation[3],
+        ];
+        let mut n = node(&path, Some(pose7));
+        let none = n.plan(&PlanGraspsRequest::default());
+        assert!(!none.success && none.message.contains("no sensor view"));
+        let count = n.on_cloud(&cloud).expect("cloud");
+        assert!(count > 100_000, "{count} points");
+        // The library on the same view, made by hand: the camera-frame points moved into the
+        // world by the camera's pose.
+        let points: Vec<Vec3> = crate::convert::cloud_points(&cloud)
+            .expect("points")
+            .points
+            .iter()
+            .map(|p| world_from_camera.transform_point(*p))
+            .collect();
+        let obs = Observations::new(vec![View::Cloud {
+            points,
+            origin: world_from_camera.translation,
+        }])
+        .expect("obs");
+        let plan = n.plan(&PlanGraspsRequest {
+            cluster: -1,
+            ..PlanGraspsRequest::default()
+        });
+        assert!(plan.success, "{}", plan.message);
+        assert_eq!(plan.grasps.len(), 3);
+        let poses: Vec<Pose> = plan
+            .grasps
+            .iter()
+            .map(|g| pose_from_msg(&g.pose.pose).expect("pose"))
+            .collect();
+        let want = n.evaluator().evaluate(&obs, &poses).expect("library");
+        let got = n.evaluate(&EvaluateGraspsRequest {
+            grasps: plan.grasps.iter().map(|g| g.pose.clone()).collect(),
+            ..EvaluateGraspsRequest::default()
+        });
+        assert!(got.success, "{}", got.message);
+        for (g, w) in got.results.iter().zip(&want) {
+            assert_eq!(g.score, w.score);
+            assert_eq!(g.baseline, w.baseline);
+            assert_eq!(g.status, status_name(w.status));
+            assert_eq!(g.neighbours as usize, w.neighbours.len());
+        }
+        // Markers: the clearing one and one a grasp.
+        assert_eq!(n.markers(&plan).markers.len(), 4);
+        // Two views fused at most.
+        n.on_cloud(&cloud).expect("again");
+        n.on_cloud(&cloud).expect("again");
+        assert_eq!(n.view_count(), 2);
+        // A pose in an unknown frame, and a bad quaternion: refused with the reason.
+        let bad = n.evaluate(&EvaluateGraspsRequest {
+            grasps: vec![PoseStamped {
+                header: Header {
+                    frame_id: "moon".into(),
+                    ..Header::default()
+                },
+                ..PoseStamped::default()
+            }],
+            ..EvaluateGraspsRequest::default()
+        });
+        assert!(
+            !bad.success && bad.message.contains("moon"),
+            "{}",
+            bad.message
+        );
+        let bad = n.evaluate(&EvaluateGraspsRequest {
+            grasps: vec![PoseStamped {
+                pose: crate::msgs::Pose {
+                    position: Point::default(),
+                    orientation: Quaternion {
+                        x: 0.0,
+                        y: 0.0,
+                        z: 0.0,
+                        w: 0.5,
+                    },
+                },
+                ..PoseStamped::default()
+            }],
+            ..EvaluateGraspsRequest::default()
+        });
+        assert!(
+            !bad.success && bad.message.contains("grasp 0"),
+            "{}",
+            bad.message
+        );
+        let bad = n.plan(&PlanGraspsRequest {
+            region: vec![1.0, 0.0, 0.0, 0.0, 1.0, 1.0],
+            ..PlanGraspsRequest::default()
+        });
+        assert!(!bad.success && bad.message.contains("region"));
+        // Without a sensor pose, a cloud of an unknown frame is refused naming it; one in
+        // the planning frame needs the sensor origin.
+        let mut bare = node(&path, None);
+        let e = bare.on_cloud(&cloud).expect_err("unknown frame");
+        assert!(e.0.contains("camera_depth_optical_frame"), "{e}");
+        let mut world = cloud.clone();
+        world.header.frame_id = "world".into();
+        let e = bare.on_cloud(&world).expect_err("no origin");
+        assert!(e.0.contains("cloud_origin"), "{e}");
+        // /tf_static connects the frame.
+        let tf = crate::msgs::TfMessage {
+            transforms: vec![crate::msgs::TransformStamped {
+                header: Header {
+                    frame_id: "world".into(),
+                    ..Header::default()
+                },
+                child_frame_id: "camera_depth_optical_frame".into(),
+                transform: crate::msgs::Transform {
+                    translation: Point {
+                        x: pose7[0],
+                        y: pose7[1],
+                        z: pose7[2],
+                    },
+                    rotation: Quaternion {
+                        x: pose7[3],
+                        y: pose7[4],
+                        z: pose7[5],
+                        w: pose7[6],
+                    },
+                },
+            }],
+        };
+        assert!(bare.on_tf(&tf).is_empty());
+        assert_eq!(bare.on_cloud(&cloud).expect("via tf"), count);
+        let _ = std::fs::remove_file(&path);
+        // No database: a clear error.
+        let e = GraspNode::new(NodeParams::default()).err().expect("no db");
+        assert!(e.to_string().contains("database"), "{e}");
+    }
 }
