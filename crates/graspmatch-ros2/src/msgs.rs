@@ -422,12 +422,29 @@ mod tests {
             .collect()
     }
 
-    /// A struct's serde field names, in order.
+    /// A struct's serde field names, in order (read off its JSON, whose maps would sort).
     fn keys<T: Serialize + Default>() -> Vec<String> {
-        match serde_json::to_value(T::default()) {
-            Ok(serde_json::Value::Object(m)) => m.keys().cloned().collect(),
-            other => panic!("not a struct: {other:?}"),
+        struct Keys;
+        impl<'de> serde::de::Visitor<'de> for Keys {
+            type Value = Vec<String>;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a struct")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut m: A,
+            ) -> Result<Self::Value, A::Error> {
+                let mut out = Vec::new();
+                while let Some(k) = m.next_key::<String>()? {
+                    m.next_value::<serde::de::IgnoredAny>()?;
+                    out.push(k);
+                }
+                Ok(out)
+            }
         }
+        let json = serde_json::to_string(&T::default()).expect("json");
+        let mut d = serde_json::Deserializer::from_str(&json);
+        serde::Deserializer::deserialize_map(&mut d, Keys).expect("a struct")
     }
 
     #[test]

@@ -16,17 +16,28 @@ pub fn collect_meshes(paths: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
     Ok(graspmatch_pipeline::build::collect_meshes(paths)?)
 }
 
-/// A Ctrl-C flag, set by the first interrupt; later interrupts end the process at once.
+/// The process's Ctrl-C flag, set by the first interrupt (the handler is installed once,
+/// at the first call; later calls share the flag); a second interrupt ends the process at
+/// once with status 130. Pipelines stop when it is raised and write nothing; `main` then
+/// exits with status 130.
 pub fn interrupt_flag() -> Arc<AtomicBool> {
-    let flag = Arc::new(AtomicBool::new(false));
-    let f = flag.clone();
-    let _ = ctrlc::set_handler(move || {
-        if f.swap(true, Ordering::SeqCst) {
-            std::process::exit(130);
-        }
-        eprintln!("graspmatch: interrupted, stopping (nothing will be written)");
-    });
-    flag
+    static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let f = flag.clone();
+        let _ = ctrlc::set_handler(move || {
+            if f.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        });
+        flag
+    })
+    .clone()
+}
+
+/// Whether Ctrl-C was pressed (with the handler of [`interrupt_flag`] installed).
+pub fn was_interrupted() -> bool {
+    interrupt_flag().load(Ordering::SeqCst)
 }
 
 fn dataset_params(args: &BuildDbArgs) -> anyhow::Result<DatasetParams> {

@@ -762,6 +762,11 @@ pub struct DefaultDbArgs {
     /// fitting (`db calibrate --tune`).
     #[arg(long)]
     pub tune: bool,
+    /// Physics trials per grasp, for the labels and the calibration (default: the physics
+    /// parameters' 3). Fewer is faster and noisier; another count names another cached file
+    /// (`default-pr2-physics-t1-100.gmdb`), used without `--db` only when no default one is.
+    #[arg(long)]
+    pub trials: Option<u32>,
 }
 
 /// Arguments of `db calibrate`.

@@ -262,10 +262,20 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
     }
     crate::gripper_arg::load(&a.gripper)?;
     let dir = cache_dir(a.cache.as_deref())?;
-    let labels = match a.labels {
+    let mut physics = graspmatch_physics::PhysicsParams::default();
+    let mut labels = match a.labels {
         LabelsArg::Metric => "metric",
         _ => "physics",
-    };
+    }
+    .to_string();
+    if let Some(n) = a.trials {
+        physics.trial.trials = n;
+        physics.validate()?;
+        // Not the default database: its own name (ranked after the default ones).
+        if n != graspmatch_physics::PhysicsParams::default().trial.trials {
+            labels.push_str(&format!("-t{n}"));
+        }
+    }
     let path = dir.join(default_name(&format!("{}-{labels}", a.gripper), a.objects));
     if path.exists() && !a.rebuild {
         let db = Database::open(&path)?;
@@ -302,7 +312,7 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
                 // Stored first, so that matching uses them.
                 _ => graspmatch_pipeline::Labels::Physics,
             },
-            physics: Some(graspmatch_physics::PhysicsParams::default()),
+            physics: Some(physics.clone()),
             scale: 1.0,
             seed: 1,
             score: None,
@@ -344,6 +354,7 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
                 object_counts: Vec::new(),
                 ..Default::default()
             },
+            physics,
             ..Default::default()
         },
         tune: a.tune,

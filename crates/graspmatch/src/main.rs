@@ -64,8 +64,11 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
             eprintln!("graspmatch: error: {}", one_line(&err));
+            // Stopped by Ctrl-C (nothing written): the shell's status for SIGINT.
+            if build_db::was_interrupted() {
+                ExitCode::from(130)
             // "Nothing to grasp here" is an answer, not bad input.
-            if err.downcast_ref::<plan_cmd::NoGrasp>().is_some() {
+            } else if err.downcast_ref::<plan_cmd::NoGrasp>().is_some() {
                 ExitCode::from(3)
             } else {
                 ExitCode::from(2)

@@ -14,7 +14,7 @@ pub struct SensorArgs {
     /// A point cloud (PCD or PLY), in the grasps' frame; repeat for several views.
     #[arg(long)]
     pub cloud: Vec<PathBuf>,
-    /// The sensor origin `x,y,z` for clouds whose file has no VIEWPOINT (one for all, or
+    /// The sensor origin `x,y,z` (the cloud's units) for clouds whose file has no VIEWPOINT (one for all, or
     /// one per cloud in order).
     #[arg(long, value_parser = parse_vec3)]
     pub viewpoint: Vec<Vec3>,
@@ -31,6 +31,40 @@ pub struct SensorArgs {
     /// Metres per depth unit (0.001: millimetres).
     #[arg(long, default_value_t = 0.001)]
     pub depth_scale: f32,
+    /// Metres per cloud unit (0.001 for clouds in millimetres): applied to the points and
+    /// their viewpoint.
+    #[arg(long, default_value_t = 1.0)]
+    pub cloud_scale: f32,
+}
+
+/// Clouds whose points span more than this (metres, bounding-box diagonal) are refused: no
+/// depth camera sees 50 m, but a tabletop in millimetres spans about 1,000 "metres".
+const CLOUD_SPAN_MAX_M: f32 = 50.0;
+/// ...and less than this: a cloud in kilometres, or a single point.
+const CLOUD_SPAN_MIN_M: f32 = 0.005;
+
+/// Refuses a cloud whose extent is implausible for a depth camera in metres, saying which
+/// unit it looks like.
+fn check_span(path: &std::path::Path, points: &[Vec3], scale: f32) -> anyhow::Result<()> {
+    let (lo, hi) = points.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let span = (hi - lo).length();
+    if span > CLOUD_SPAN_MAX_M {
+        bail!(
+            "{}: the points span {span:.0} m (with --cloud-scale {scale}): is the cloud in millimetres? use --cloud-scale 0.001",
+            path.display()
+        );
+    }
+    if points.len() > 1 && span < CLOUD_SPAN_MIN_M {
+        bail!(
+            "{}: the points span {:.2} mm (with --cloud-scale {scale}): is the cloud in another unit? set --cloud-scale to metres per unit",
+            path.display(),
+            span * 1e3
+        );
+    }
+    Ok(())
 }
 
 /// Parses `x,y,z` (for clap).
@@ -72,15 +106,25 @@ impl SensorArgs {
                 self.viewpoint.len()
             );
         }
+        if !(self.cloud_scale.is_finite() && self.cloud_scale > 0.0) {
+            bail!("--cloud-scale must be positive, got {}", self.cloud_scale);
+        }
+        let k = self.cloud_scale;
         let mut views = Vec::new();
         for (i, path) in self.cloud.iter().enumerate() {
-            let c = read_cloud(path)?;
+            let mut c = read_cloud(path)?;
+            if k != 1.0 {
+                for p in &mut c.points {
+                    *p *= k;
+                }
+            }
+            check_span(path, &c.points, k)?;
             let origin = match (
                 self.viewpoint.get(i).or(self.viewpoint.first()),
                 c.viewpoint,
             ) {
-                (Some(v), _) => *v,
-                (None, Some(vp)) => vp.translation,
+                (Some(v), _) => *v * k,
+                (None, Some(vp)) => vp.translation * k,
                 (None, None) => bail!(
                     "{}: the file has no VIEWPOINT: give --viewpoint x,y,z",
                     path.display()

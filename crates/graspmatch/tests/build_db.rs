@@ -335,12 +335,11 @@ fn ctrl_c_leaves_no_database() {
         .args(["-INT", &child.id().to_string()])
         .status();
     let o = child.wait_with_output().expect("wait");
-    assert!(!o.status.success());
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("interrupted"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted"), "{err}");
+    // One line: the error, nothing before it.
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(!out.exists());
     let leftovers = std::fs::read_dir(&d).expect("dir").count();
     assert_eq!(leftovers, 0);
@@ -951,7 +950,8 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
 #[test]
 fn the_default_database_is_built_once_calibrated_and_used_without_db() {
     let cache = dir("default-cache");
-    // Metric labels keep the test short; the default is physics labels.
+    // Metric labels and one physics trial a calibration grasp keep the test short; the
+    // default is physics labels and three trials.
     let run_default = || {
         graspmatch(&[
             "db",
@@ -960,13 +960,15 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
             "13",
             "--labels",
             "metric",
+            "--trials",
+            "1",
             "--cache",
             s(&cache),
         ])
     };
     let o = run_default();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let path = cache.join("default-pr2-metric-13.gmdb");
+    let path = cache.join("default-pr2-metric-t1-13.gmdb");
     assert!(path.exists());
     // The second time it is found, not built.
     let o = run_default();

@@ -339,6 +339,34 @@ fn bad_evaluate_inputs_exit_2_with_one_line() {
         "1,0,0.5",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // A cloud in millimetres is refused saying so, and read with --cloud-scale.
+    let mm = scan.join("millimetres.ply");
+    std::fs::write(&mm, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 100\n50 0 100\n0 80 120\n").expect("write");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "evaluate",
+            "--db",
+            s(&db),
+            "--grasps",
+            s(&good),
+            "--cloud",
+            s(&mm),
+        ];
+        args.extend(extra);
+        graspmatch(&args)
+    };
+    let o = run(&["--viewpoint", "1000,0,500"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("millimetres") && err.contains("--cloud-scale 0.001") && err.contains(s(&mm)),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    let o = run(&["--viewpoint", "1000,0,500", "--cloud-scale", "0.001"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = run(&["--viewpoint", "1000,0,500", "--cloud-scale", "0"]);
+    assert_eq!(o.status.code(), Some(2));
     // Nothing written on failure.
     let out = scan.join("never.json");
     let o = graspmatch(&[
