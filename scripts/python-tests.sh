@@ -10,7 +10,9 @@ if [[ ! -x "$VENV/bin/python" ]]; then
   python3 -m venv "$VENV"
 fi
 "$VENV/bin/python" -m pip install -q --disable-pip-version-check "maturin>=1.5,<2" "numpy>=1.21" "pytest>=7" "trimesh>=4"
-cargo build -q -p graspmatch
+# The CLI the tests compare against, built as `cargo test --workspace` builds it (the same
+# features, so after the README's test command this builds nothing).
+cargo test -q --workspace --no-run
 rm -rf target/wheels
 # The dev profile (optimised dependencies) shares the workspace's compiled crates.
 "$VENV/bin/maturin" build -q --profile dev --compatibility linux \

@@ -12,7 +12,8 @@ MANIFEST=crates/graspmatch-ros2/Cargo.toml
 cargo fmt --manifest-path "$MANIFEST" --check
 cargo clippy -q --manifest-path "$MANIFEST" --target-dir target --all-targets -- -D warnings
 cargo test -q --manifest-path "$MANIFEST" --target-dir target
-cargo build -q -p graspmatch
+# The CLI the DDS test compares against, built as `cargo test --workspace` builds it.
+cargo test -q --workspace --no-run
 cargo build -q --manifest-path "$MANIFEST" --target-dir target
 if ! command -v ip >/dev/null || ! command -v unshare >/dev/null; then
   apt-get update -qq && apt-get install -y -qq iproute2 util-linux >/dev/null

@@ -1,7 +1,7 @@
 //! Writing a database file atomically: to a temporary file beside the target, then rename.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use graspmatch_core::{Encoding, GridDatabase};
 
@@ -127,9 +127,8 @@ pub fn write_with_physics(
     };
     header.crc = header_crc(&header.encode(), &table);
 
-    let tmp = temp_path(path);
-    let result = (|| -> std::io::Result<()> {
-        let file = std::fs::File::create(&tmp)?;
+    let result = graspmatch_atomic::write_with(path, |tmp| {
+        let file = std::fs::File::create(tmp)?;
         let mut out = std::io::BufWriter::with_capacity(1 << 20, file);
         out.write_all(&header.encode())?;
         out.write_all(&table)?;
@@ -141,23 +140,10 @@ pub fn write_with_physics(
             at = s.offset as usize + bytes.len();
         }
         let file = out.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()?;
-        drop(file);
-        std::fs::rename(&tmp, path)
-    })();
-    result.map_err(|source| {
-        let _ = std::fs::remove_file(&tmp);
-        DbError::Io {
-            path: path.to_path_buf(),
-            source,
-        }
+        file.sync_all()
+    });
+    result.map_err(|source| DbError::Io {
+        path: path.to_path_buf(),
+        source,
     })
-}
-
-/// `DIR/.NAME.tmp-PID` beside `path`.
-fn temp_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map_or_else(|| "db".into(), |n| n.to_string_lossy().into_owned());
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
 }

@@ -263,24 +263,28 @@ fn write_atomic_with(
     path: &Path,
     f: impl FnOnce(&Path) -> Result<(), String>,
 ) -> Result<(), PlotError> {
-    let name = path
-        .file_name()
-        .map_or_else(|| "plot".into(), |n| n.to_string_lossy().into_owned());
-    let tmp = path.with_file_name(format!(
-        ".{name}.tmp-{}.{}",
-        std::process::id(),
-        path.extension()
-            .map_or("".into(), |e| e.to_string_lossy().into_owned())
-    ));
-    let r = f(&tmp).and_then(|()| std::fs::rename(&tmp, path).map_err(|e| e.to_string()));
-    if let Err(what) = r {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(PlotError {
-            path: path.to_path_buf(),
-            what,
-        });
-    }
-    Ok(())
+    // The backends pick the format from the extension: the temporary file keeps it.
+    let ext = path
+        .extension()
+        .map_or_else(String::new, |e| format!(".{}", e.to_string_lossy()));
+    graspmatch_atomic::write_with(path, |tmp| {
+        let with_ext = tmp.with_file_name(format!(
+            "{}{ext}",
+            tmp.file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+        ));
+        let r = f(&with_ext)
+            .map_err(std::io::Error::other)
+            .and_then(|()| std::fs::rename(&with_ext, tmp));
+        if r.is_err() {
+            let _ = std::fs::remove_file(&with_ext);
+        }
+        r
+    })
+    .map_err(|e| PlotError {
+        path: path.to_path_buf(),
+        what: e.to_string(),
+    })
 }
 
 fn labels_draw<DB: DrawingBackend>(

@@ -314,16 +314,8 @@ pub fn side_by_side(images: &[(RgbImage, Option<[u8; 3]>)], gap_px: u32) -> RgbI
 
 /// Encodes `img` as PNG into `path` atomically (temporary file, then rename).
 pub fn write_png(img: &RgbImage, path: &std::path::Path) -> std::io::Result<()> {
-    let name = path
-        .file_name()
-        .map_or_else(|| "image".into(), |n| n.to_string_lossy().into_owned());
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    let result = img
-        .save_with_format(&tmp, image::ImageFormat::Png)
-        .map_err(|e| std::io::Error::other(e.to_string()))
-        .and_then(|()| std::fs::rename(&tmp, path));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    graspmatch_atomic::write_with(path, |tmp| {
+        img.save_with_format(tmp, image::ImageFormat::Png)
+            .map_err(|e| std::io::Error::other(e.to_string()))
+    })
 }
