@@ -141,11 +141,9 @@ fn write_png_and_svg(
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         bitmap(&root).map_err(|m| err(&png, m))?;
     }
-    let img = image::RgbImage::from_raw(w, h, buf).ok_or_else(|| err(&png, "bad buffer".into()))?;
-    write_atomic_with(&png, |tmp| {
-        img.save_with_format(tmp, image::ImageFormat::Png)
-            .map_err(|e| e.to_string())
-    })?;
+    let img = graspmatch_render::RgbImage::from_raw(w, h, buf)
+        .ok_or_else(|| err(&png, "bad buffer".into()))?;
+    graspmatch_render::write_png(&img, &png).map_err(|e| err(&png, e.to_string()))?;
     let svg_path = stem.with_extension("svg");
     let mut text = String::new();
     {

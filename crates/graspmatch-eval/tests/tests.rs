@@ -60,11 +60,14 @@ fn figures_are_written_as_png_and_svg() {
         .map(|i| s((i % 17) as f64 / 16.0, i % 3 == 0))
         .collect();
     graspmatch_eval::plots::write_figure(&d.join("fig"), "test figure", &v).expect("plot");
-    let img = image::open(d.join("fig.png")).expect("png").to_rgb8();
-    assert_eq!(img.dimensions(), (1500, 500));
+    let img = graspmatch_render::RgbImage::read_png(&d.join("fig.png")).expect("png");
+    assert_eq!((img.width(), img.height()), (1500, 500));
     // Text and points were drawn: many non-white pixels, some green and some red.
-    let green = img.pixels().filter(|p| p[1] > 120 && p[0] < 100).count();
-    let red = img.pixels().filter(|p| p[0] > 180 && p[1] < 90).count();
+    let green = img
+        .pixels()
+        .filter(|p| p.0[1] > 120 && p.0[0] < 100)
+        .count();
+    let red = img.pixels().filter(|p| p.0[0] > 180 && p.0[1] < 90).count();
     assert!(green > 50 && red > 50, "green {green} red {red}");
     let svg = std::fs::read_to_string(d.join("fig.svg")).expect("svg");
     assert!(svg.contains("<svg") && svg.contains("score threshold"));
@@ -77,7 +80,7 @@ fn figures_are_written_as_png_and_svg() {
         &[("a".into(), vec![(1000.0, 0.5), (10000.0, 0.7)])],
     )
     .expect("lines");
-    assert!(image::open(d.join("lines.png")).is_ok());
+    assert!(graspmatch_render::RgbImage::read_png(&d.join("lines.png")).is_ok());
 }
 
 #[test]

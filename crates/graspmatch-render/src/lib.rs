@@ -16,9 +16,10 @@
 //! ```
 
 use graspmatch_core::{Cell, Gripper, TriGrid};
-use image::{Rgb, RgbImage};
 
+mod raster;
 pub mod scene;
+pub use raster::{Rgb, RgbImage};
 pub use scene::{GraspFrame, SceneCamera, render_scene};
 
 /// What to draw and how large.
@@ -42,12 +43,12 @@ impl Default for RenderOptions {
     }
 }
 
-const BACKGROUND: Rgb<u8> = Rgb([255, 255, 255]);
+const BACKGROUND: Rgb = Rgb([255, 255, 255]);
 const OCCUPIED: [f32; 3] = [0.85, 0.15, 0.12];
 const UNKNOWN: [f32; 3] = [0.25, 0.4, 0.9];
-const EMPTY: Rgb<u8> = Rgb([90, 170, 90]);
-const GRIPPER: Rgb<u8> = Rgb([20, 20, 20]);
-const FRAME: Rgb<u8> = Rgb([170, 170, 170]);
+const EMPTY: Rgb = Rgb([90, 170, 90]);
+const GRIPPER: Rgb = Rgb([20, 20, 20]);
+const FRAME: Rgb = Rgb([170, 170, 170]);
 
 /// The orthographic view: screen axes and the viewing direction (into the screen).
 struct View {
@@ -191,7 +192,7 @@ fn draw_cube(
     }
 }
 
-fn draw_box(img: &mut RgbImage, view: &View, lo: [f32; 3], hi: [f32; 3], color: Rgb<u8>) {
+fn draw_box(img: &mut RgbImage, view: &View, lo: [f32; 3], hi: [f32; 3], color: Rgb) {
     let corner = |i: usize| {
         [
             if i & 1 == 0 { lo[0] } else { hi[0] },
@@ -213,13 +214,13 @@ fn draw_box(img: &mut RgbImage, view: &View, lo: [f32; 3], hi: [f32; 3], color: 
     }
 }
 
-fn put(img: &mut RgbImage, x: i64, y: i64, c: Rgb<u8>) {
+fn put(img: &mut RgbImage, x: i64, y: i64, c: Rgb) {
     if x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height() {
         img.put_pixel(x as u32, y as u32, c);
     }
 }
 
-fn line(img: &mut RgbImage, a: [f32; 2], b: [f32; 2], c: Rgb<u8>) {
+fn line(img: &mut RgbImage, a: [f32; 2], b: [f32; 2], c: Rgb) {
     let steps = ((b[0] - a[0]).abs().max((b[1] - a[1]).abs()).ceil() as usize).clamp(1, 1 << 14);
     for s in 0..=steps {
         let t = s as f32 / steps as f32;
@@ -230,7 +231,7 @@ fn line(img: &mut RgbImage, a: [f32; 2], b: [f32; 2], c: Rgb<u8>) {
     }
 }
 
-fn fill_disc(img: &mut RgbImage, p: [f32; 2], r: f32, c: Rgb<u8>) {
+fn fill_disc(img: &mut RgbImage, p: [f32; 2], r: f32, c: Rgb) {
     let ri = r.ceil() as i64;
     for dy in -ri..=ri {
         for dx in -ri..=ri {
@@ -242,7 +243,7 @@ fn fill_disc(img: &mut RgbImage, p: [f32; 2], r: f32, c: Rgb<u8>) {
 }
 
 /// Fills a convex polygon (either winding).
-fn fill_convex(img: &mut RgbImage, pts: &[[f32; 2]], c: Rgb<u8>) {
+fn fill_convex(img: &mut RgbImage, pts: &[[f32; 2]], c: Rgb) {
     let (mut x0, mut x1, mut y0, mut y1) = (
         f32::INFINITY,
         f32::NEG_INFINITY,
@@ -288,7 +289,7 @@ pub fn side_by_side(images: &[(RgbImage, Option<[u8; 3]>)], gap_px: u32) -> RgbI
     let mut out = RgbImage::from_pixel(w.max(1), h, BACKGROUND);
     let mut x0 = 0;
     for (img, outline) in images {
-        image::imageops::overlay(&mut out, img, x0 as i64, 0);
+        out.overlay(img, x0, 0);
         if let Some(c) = outline {
             let c = Rgb(*c);
             for t in 0..4 {
@@ -315,7 +316,9 @@ pub fn side_by_side(images: &[(RgbImage, Option<[u8; 3]>)], gap_px: u32) -> RgbI
 /// Encodes `img` as PNG into `path` atomically (temporary file, then rename).
 pub fn write_png(img: &RgbImage, path: &std::path::Path) -> std::io::Result<()> {
     graspmatch_atomic::write_with(path, |tmp| {
-        img.save_with_format(tmp, image::ImageFormat::Png)
-            .map_err(|e| std::io::Error::other(e.to_string()))
+        let file = std::fs::File::create(tmp)?;
+        let mut out = std::io::BufWriter::new(file);
+        img.write_png(&mut out)?;
+        std::io::Write::flush(&mut out)
     })
 }

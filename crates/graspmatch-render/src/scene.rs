@@ -2,8 +2,8 @@
 //! from near the sensor, shaded by height, and each grasp's open gripper (fingers and palm)
 //! drawn as a wire box on top, the first in green, the others in orange.
 
+use crate::{Rgb, RgbImage};
 use graspmatch_core::Gripper;
-use image::{Rgb, RgbImage};
 
 use crate::{cross, dot, normalise, put};
 
@@ -33,8 +33,8 @@ pub struct SceneCamera {
     pub size_px: u32,
 }
 
-const BEST: Rgb<u8> = Rgb([20, 150, 50]);
-const OTHER: Rgb<u8> = Rgb([230, 140, 20]);
+const BEST: Rgb = Rgb([20, 150, 50]);
+const OTHER: Rgb = Rgb([230, 140, 20]);
 
 struct Pinhole {
     eye: [f32; 3],
@@ -154,7 +154,7 @@ pub fn render_scene(
     img
 }
 
-fn thick_line(img: &mut RgbImage, a: [f32; 2], b: [f32; 2], c: Rgb<u8>) {
+fn thick_line(img: &mut RgbImage, a: [f32; 2], b: [f32; 2], c: Rgb) {
     let steps = ((b[0] - a[0]).abs().max((b[1] - a[1]).abs()).ceil() as usize).clamp(1, 1 << 14);
     for s in 0..=steps {
         let t = s as f32 / steps as f32;
@@ -195,11 +195,11 @@ mod tests {
         };
         let img = render_scene(&points, &[grasp], &Gripper::pr2(), &cam);
         // The target is the image centre and holds a point.
-        assert_ne!(*img.get_pixel(100, 100), Rgb([255, 255, 255]));
-        assert!(img.pixels().any(|p| *p == BEST));
-        assert!(!img.pixels().any(|p| *p == OTHER));
+        assert_ne!(img.get_pixel(100, 100), Some(Rgb([255, 255, 255])));
+        assert!(img.pixels().any(|p| p == BEST));
+        assert!(!img.pixels().any(|p| p == OTHER));
         // Nothing behind the camera is drawn.
         let behind = render_scene(&[[0.0, -1.0, 1.0]], &[], &Gripper::pr2(), &cam);
-        assert!(behind.pixels().all(|p| *p == Rgb([255, 255, 255])));
+        assert!(behind.pixels().all(|p| p == Rgb([255, 255, 255])));
     }
 }

@@ -306,43 +306,55 @@ pub fn read_depth_png(
             "depth scale must be positive, got {depth_scale_m}"
         )));
     }
-    let img = guarded(path, || {
-        let reader = image::ImageReader::open(path)
-            .map_err(io_err(path))?
-            .with_guessed_format()
-            .map_err(io_err(path))?;
-        reader
-            .decode()
-            .map_err(|e| SensorError::bad(path, format!("not a readable PNG: {e}")))
-    })?;
-    let image::DynamicImage::ImageLuma16(img) = img else {
+    let (width, height, depths) = guarded(path, || read_gray16(path))?;
+    if width != intrinsics.width || height != intrinsics.height {
         return Err(SensorError::bad(
             path,
             format!(
-                "a depth image must be 16-bit greyscale, this is {:?}",
-                img.color()
-            ),
-        ));
-    };
-    if img.width() != intrinsics.width || img.height() != intrinsics.height {
-        return Err(SensorError::bad(
-            path,
-            format!(
-                "{} × {} pixels, the intrinsics say {} × {}",
-                img.width(),
-                img.height(),
-                intrinsics.width,
-                intrinsics.height
+                "{width} × {height} pixels, the intrinsics say {} × {}",
+                intrinsics.width, intrinsics.height
             ),
         ));
     }
     Ok(DepthImage {
         intrinsics: *intrinsics,
-        depth_m: img
-            .pixels()
-            .map(|p| p.0[0] as f32 * depth_scale_m)
+        depth_m: depths
+            .into_iter()
+            .map(|d| d as f32 * depth_scale_m)
             .collect(),
     })
+}
+
+/// The width, height and samples of a 16-bit greyscale PNG; any other PNG is refused,
+/// naming its colour type and bit depth.
+fn read_gray16(path: &Path) -> Result<(u32, u32, Vec<u16>), SensorError> {
+    let file = std::fs::File::open(path).map_err(io_err(path))?;
+    let bad = |what: String| SensorError::bad(path, what);
+    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+    // The samples as stored (16 bits kept; no palette or gamma expansion).
+    decoder.set_transformations(png::Transformations::IDENTITY);
+    let mut reader = decoder
+        .read_info()
+        .map_err(|e| bad(format!("not a readable PNG: {e}")))?;
+    let (color, depth) = reader.output_color_type();
+    if (color, depth) != (png::ColorType::Grayscale, png::BitDepth::Sixteen) {
+        return Err(bad(format!(
+            "a depth image must be 16-bit greyscale, this is {color:?} with {} bits a sample",
+            depth as u8
+        )));
+    }
+    let size = reader
+        .output_buffer_size()
+        .ok_or_else(|| bad("the image is too large".into()))?;
+    let mut buf = vec![0u8; size];
+    let frame = reader
+        .next_frame(&mut buf)
+        .map_err(|e| bad(format!("not a readable PNG: {e}")))?;
+    let samples = buf[..frame.buffer_size()]
+        .chunks_exact(2)
+        .map(|b| u16::from_be_bytes([b[0], b[1]]))
+        .collect();
+    Ok((frame.width, frame.height, samples))
 }
 
 /// Writes a depth image as a 16-bit PNG in millimetres, atomically.
@@ -353,17 +365,22 @@ pub fn write_depth_png(path: &Path, image: &DepthImage) -> Result<(), SensorErro
         .iter()
         .map(|&d| (d * 1000.0).round().clamp(0.0, 65535.0) as u16)
         .collect();
-    let buf = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(i.width, i.height, data)
-        .ok_or_else(|| {
-        SensorError::Invalid("depth image size does not match its intrinsics".into())
-    })?;
+    if data.len() != i.width as usize * i.height as usize {
+        return Err(SensorError::Invalid(
+            "depth image size does not match its intrinsics".into(),
+        ));
+    }
     let mut bytes = Vec::new();
-    image::DynamicImage::ImageLuma16(buf)
-        .write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
-        )
-        .map_err(|e| SensorError::Invalid(format!("PNG encoding failed: {e}")))?;
+    let mut encode = || -> Result<(), png::EncodingError> {
+        let mut enc = png::Encoder::new(&mut bytes, i.width, i.height);
+        enc.set_color(png::ColorType::Grayscale);
+        enc.set_depth(png::BitDepth::Sixteen);
+        let mut writer = enc.write_header()?;
+        let be: Vec<u8> = data.iter().flat_map(|d| d.to_be_bytes()).collect();
+        writer.write_image_data(&be)?;
+        writer.finish()
+    };
+    encode().map_err(|e| SensorError::Invalid(format!("PNG encoding failed: {e}")))?;
     write_atomic(path, &bytes)
 }
 

@@ -402,7 +402,7 @@ fn bad_sensor_files_are_refused_naming_them() {
             .contains("zero-quat.json")
     );
     let png = temp("rgb.png");
-    image::RgbImage::new(4, 4).save(&png).expect("write");
+    write_png(&png, png::ColorType::Rgb, png::BitDepth::Eight, &[0; 48]);
     let i = Intrinsics {
         width: 4,
         height: 4,
@@ -422,9 +422,12 @@ fn bad_sensor_files_are_refused_naming_them() {
         ..Intrinsics::vga()
     };
     let d16 = temp("small16.png");
-    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::new(4, 4)
-        .save(&d16)
-        .expect("write");
+    write_png(
+        &d16,
+        png::ColorType::Grayscale,
+        png::BitDepth::Sixteen,
+        &[0; 32],
+    );
     assert!(read_depth_png(&d16, &i2, 0.001).is_err());
     assert!(Observations::new(vec![]).is_err());
     assert!(
@@ -489,4 +492,15 @@ fn compressed_pcd_with_extra_fields_and_big_endian_ply_are_read() {
         read_cloud(&ply).expect("big endian PLY").points,
         vec![Vec3::new(0.5, -0.25, 2.0), Vec3::ONE]
     );
+}
+
+/// Writes a 4 × 4 PNG of `color` and `depth` whose samples are `data`.
+fn write_png(path: &std::path::Path, color: png::ColorType, depth: png::BitDepth, data: &[u8]) {
+    let file = std::fs::File::create(path).expect("create");
+    let mut enc = png::Encoder::new(file, 4, 4);
+    enc.set_color(color);
+    enc.set_depth(depth);
+    let mut w = enc.write_header().expect("header");
+    w.write_image_data(data).expect("data");
+    w.finish().expect("finish");
 }
