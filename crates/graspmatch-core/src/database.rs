@@ -135,6 +135,64 @@ impl<'a> DatabaseView<'a> {
             .sum()
     }
 
+    /// Checks every grid's bit invariants in place, without copying: no cell both occupied
+    /// and empty ([`Encoding::Tri`]) and no padding bit past the `n`³ cells set (either
+    /// encoding). One pass over the grid words, at memory speed. Fails on the first grid that
+    /// breaks one, naming its entry and level.
+    pub fn check_grids(&self) -> Result<(), CoreError> {
+        for (level, &n) in self.spec.levels().iter().enumerate() {
+            let cells = n * n * n;
+            let w = words_for(n);
+            let pad = if cells.is_multiple_of(64) {
+                0
+            } else {
+                !((1u64 << (cells % 64)) - 1)
+            };
+            let stride = self.encoding.words_per_grid(n);
+            for (entry, words) in self.levels[level].chunks_exact(stride).enumerate() {
+                let bad = match self.encoding {
+                    Encoding::Tri => {
+                        let (occ, emp) = words.split_at(w);
+                        if occ.iter().zip(emp).any(|(o, e)| o & e != 0) {
+                            Some("cells both occupied and empty")
+                        } else if (occ[w - 1] | emp[w - 1]) & pad != 0 {
+                            Some("padding bits set")
+                        } else {
+                            None
+                        }
+                    }
+                    Encoding::Perfect => (words[w - 1] & pad != 0).then_some("padding bits set"),
+                };
+                if let Some(what) = bad {
+                    return Err(CoreError::CorruptGrid(format!(
+                        "{what} in entry {entry}, level {level} ({n} cells a side)"
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks that every entry's coarser levels are the downsampling of its finest grid
+    /// ([`Pyramid::from_finest`]): the matcher's coarse-to-fine pruning is exact only when
+    /// they are. Decodes and rebuilds every pyramid, so it costs far more than
+    /// [`DatabaseView::check_grids`]. Fails on the first entry that differs.
+    pub fn check_levels(&self) -> Result<(), CoreError> {
+        for entry in 0..self.len() {
+            let stored = self.pyramid(entry)?;
+            let rebuilt = Pyramid::from_finest(&self.spec, self.grid(0, entry)?)?;
+            if let Some(level) =
+                (1..self.spec.level_count()).find(|&l| stored.level(l) != rebuilt.level(l))
+            {
+                return Err(CoreError::CorruptGrid(format!(
+                    "entry {entry}: level {level} ({} cells a side) is not the downsampling of its finest grid",
+                    self.spec.levels()[level]
+                )));
+            }
+        }
+        Ok(())
+    }
+
     /// Entry `entry` as a pyramid (a copy), e.g. to render or to re-match it.
     pub fn pyramid(&self, entry: usize) -> Result<Pyramid, CoreError> {
         let levels = (0..self.spec.level_count())

@@ -13,12 +13,13 @@
 //!
 //! ```
 //! use graspmatch_core::{GridDatabase, GridSpec, Gripper, Pyramid, TriGrid};
-//! use graspmatch_db::{Database, DbMetadata, EntryMeta};
+//! use graspmatch_db::{Database, DbMetadata, EntryMeta, SourceMesh};
 //!
 //! let spec = GridSpec::zhang2011();
 //! let mut grids = GridDatabase::new(spec.clone());
 //! grids.push(&Pyramid::from_finest(&spec, TriGrid::empty(40))?, 0.0)?;
-//! let meta = DbMetadata::new(spec, Gripper::pr2());
+//! let mut meta = DbMetadata::new(spec, Gripper::pr2());
+//! meta.sources.push(SourceMesh::synthetic("empty grid"));
 //! let path = std::env::temp_dir().join(format!("doc-{}.gmdb", std::process::id()));
 //! graspmatch_db::write(&path, &grids, &[EntryMeta::default()], &meta)?;
 //! let db = Database::open(&path)?;
@@ -39,5 +40,5 @@ pub use error::DbError;
 pub use format::{FORMAT_VERSION, MAGIC};
 pub use merge::{copy_with_build, merge};
 pub use meta::{DbMetadata, EntryMeta, SourceMesh};
-pub use reader::{Database, LabelSet};
+pub use reader::{Database, LabelSet, READ_LIMIT_BYTES, Storage};
 pub use writer::{write, write_with_physics};

@@ -35,7 +35,32 @@ pub struct DbMetadata {
     pub written_by: String,
 }
 
+/// The label kinds a database may record.
+pub const LABEL_KINDS: [&str; 3] = ["metric", "physics", "both"];
+
 impl DbMetadata {
+    /// The format's rules for the metadata of a file that does (`has_physics`) or does not
+    /// hold a physics labels section: a valid gripper, a known label kind, and physics
+    /// labels wherever the kind needs them. Says which rule failed.
+    pub fn check(&self, has_physics: bool) -> Result<(), String> {
+        self.gripper
+            .validate()
+            .map_err(|e| format!("metadata: gripper: {e}"))?;
+        if !LABEL_KINDS.contains(&self.label_kind.as_str()) {
+            return Err(format!(
+                "metadata: label kind {:?} is not one of {LABEL_KINDS:?}",
+                self.label_kind
+            ));
+        }
+        if self.label_kind != "metric" && !has_physics {
+            return Err(format!(
+                "label kind {:?} needs a physics labels section, and there is none",
+                self.label_kind
+            ));
+        }
+        Ok(())
+    }
+
     /// Metadata for grids of `spec` and `gripper`, with no sources yet.
     pub fn new(spec: GridSpec, gripper: Gripper) -> Self {
         Self {
@@ -50,8 +75,20 @@ impl DbMetadata {
     }
 }
 
+impl SourceMesh {
+    /// The source of grids that come from no mesh file (synthetic benchmark and test
+    /// grids), so that their entries have an object to index.
+    pub fn synthetic(name: &str) -> Self {
+        Self {
+            name: name.into(),
+            digest: String::new(),
+            hash: "none".into(),
+        }
+    }
+}
+
 /// Per-entry metadata: where the grasp comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EntryMeta {
     /// Index into [`DbMetadata::sources`].
     pub object: u32,
@@ -65,7 +102,51 @@ pub struct EntryMeta {
     pub quality: f32,
 }
 
+impl Default for EntryMeta {
+    /// Object 0, stable pose 0, at the origin with the identity orientation, quality 0.
+    fn default() -> Self {
+        Self {
+            object: 0,
+            stable_pose: 0,
+            position: [0.0; 3],
+            orientation: [0.0, 0.0, 0.0, 1.0],
+            quality: 0.0,
+        }
+    }
+}
+
+/// How far a stored orientation's norm may be from 1 (a unit quaternion stored as `f32`
+/// is within about 1e-7 of it).
+const UNIT_TOLERANCE: f32 = 1e-3;
+
 impl EntryMeta {
+    /// The format's rules for a record of a database with `objects` source meshes: its
+    /// object indexes the source table, its position is finite, its orientation a unit
+    /// quaternion, its quality finite. Says which rule failed.
+    pub fn check(&self, objects: usize) -> Result<(), String> {
+        if self.object as usize >= objects {
+            return Err(format!(
+                "object index {} is past the {objects} source meshes",
+                self.object
+            ));
+        }
+        if !self.position.iter().all(|v| v.is_finite()) {
+            return Err(format!("position {:?} is not finite", self.position));
+        }
+        let norm = self.orientation.iter().map(|v| v * v).sum::<f32>().sqrt();
+        // NaN components make the norm NaN, which no comparison accepts.
+        if (norm - 1.0).abs().partial_cmp(&UNIT_TOLERANCE) != Some(std::cmp::Ordering::Less) {
+            return Err(format!(
+                "orientation {:?} is not a unit quaternion",
+                self.orientation
+            ));
+        }
+        if !self.quality.is_finite() {
+            return Err(format!("quality {} is not finite", self.quality));
+        }
+        Ok(())
+    }
+
     /// The record's bytes.
     pub fn encode(&self) -> [u8; ENTRY_RECORD_LEN] {
         let mut b = [0u8; ENTRY_RECORD_LEN];

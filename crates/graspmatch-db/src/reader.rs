@@ -1,5 +1,7 @@
-//! Opening a database file: memory-mapped, every check made before any byte is trusted.
+//! Opening a database file: read into memory (or memory-mapped when large), every rule of
+//! the format checked before any byte is trusted.
 
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use graspmatch_core::{DatabaseView, Encoding};
@@ -12,11 +14,48 @@ use crate::format::{
 };
 use crate::meta::{DbMetadata, EntryMeta};
 
+/// Files up to this size are read into memory when opened (a private copy that no other
+/// program can change or cut short); larger ones are memory-mapped ([`Storage::Auto`]).
+pub const READ_LIMIT_BYTES: u64 = 4 << 30;
+
+/// How [`Database::open_with`] holds the file's bytes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Storage {
+    /// Read files up to [`READ_LIMIT_BYTES`], map larger ones.
+    #[default]
+    Auto,
+    /// Read the whole file into memory: the open database is a snapshot that no change to
+    /// the file can affect.
+    Read,
+    /// Memory-map the file: no copy and pages shared with other processes, but a file
+    /// truncated under the process makes its next read of a lost page a SIGBUS (the CLI
+    /// turns that into an error line; see `docs/database-format.md`).
+    Map,
+}
+
+/// The bytes of an open file.
+#[derive(Debug)]
+enum Bytes {
+    /// Read into `u64` words (so the grid levels' `u64` views are aligned); the file's
+    /// length in bytes.
+    Owned(Vec<u64>, usize),
+    Mapped(Mmap),
+}
+
+impl Bytes {
+    fn as_slice(&self) -> &[u8] {
+        match self {
+            Bytes::Owned(words, len) => &bytemuck::cast_slice(words)[..*len],
+            Bytes::Mapped(map) => map,
+        }
+    }
+}
+
 /// An open, checked database file.
 #[derive(Debug)]
 pub struct Database {
     path: PathBuf,
-    map: Mmap,
+    map: Bytes,
     meta: DbMetadata,
     labels: Section,
     entries: Section,
@@ -40,21 +79,33 @@ pub enum LabelSet {
 }
 
 impl Database {
-    /// Opens and checks `path`: magic, version, header and section checksums, section
-    /// bounds and alignment, and that every section's size agrees with the metadata. A
-    /// foreign, newer, truncated or corrupted file is refused with an error naming it.
+    /// Opens and checks `path` ([`Storage::Auto`]): every rule of `docs/database-format.md`
+    /// that costs at most one pass over the file (magic, version, checksums, section bounds,
+    /// alignment and overlap, sizes against the metadata, the metadata's values, every
+    /// label and entry record, every grid's bit invariants). A foreign, newer, truncated or
+    /// corrupted file is refused with an error naming it.
     pub fn open(path: &Path) -> Result<Self, DbError> {
+        Self::open_with(path, Storage::Auto)
+    }
+
+    /// [`Database::open`] holding the bytes as `storage` says.
+    pub fn open_with(path: &Path, storage: Storage) -> Result<Self, DbError> {
         let p = path.to_path_buf();
         let io = |source| DbError::Io {
             path: p.clone(),
             source,
         };
-        let file = std::fs::File::open(path).map_err(io)?;
-        // SAFETY: the map is read-only; graspmatch never writes a database in place (it
-        // writes a new file and renames), so the mapped bytes do not change under us unless
-        // another program truncates the file, which the OS reports as SIGBUS, as for any
-        // memory-mapped reader.
-        let map = unsafe { Mmap::map(&file) }.map_err(io)?;
+        let mut file = std::fs::File::open(path).map_err(io)?;
+        let len = file.metadata().map_err(io)?.len();
+        let map = match storage {
+            Storage::Map => map_file(&file).map_err(io)?,
+            Storage::Auto if len > READ_LIMIT_BYTES => map_file(&file).map_err(io)?,
+            Storage::Auto | Storage::Read => read_file(&mut file, len).map_err(io)?,
+        };
+        Self::check(p, map)
+    }
+
+    fn check(p: PathBuf, map: Bytes) -> Result<Self, DbError> {
         let truncated = |what: &str| DbError::Truncated {
             path: p.clone(),
             what: what.into(),
@@ -63,7 +114,7 @@ impl Database {
             path: p.clone(),
             what,
         };
-        let bytes: &[u8] = &map;
+        let bytes: &[u8] = map.as_slice();
         let n = bytes.len().min(MAGIC.len());
         if bytes[..n] != MAGIC[..n] {
             return Err(DbError::Foreign { path: p });
@@ -107,10 +158,22 @@ impl Database {
                 header.file_len
             )));
         }
+        if bytes[28..HEADER_LEN].iter().any(|&b| b != 0) {
+            return Err(corrupt("reserved header bytes 28-63 are not zero".into()));
+        }
+        if let Some(i) = table
+            .chunks_exact(SECTION_RECORD_LEN)
+            .position(|r| r[24..].iter().any(|&b| b != 0))
+        {
+            return Err(corrupt(format!(
+                "reserved bytes of section record {i} are not zero"
+            )));
+        }
         let sections: Vec<Section> = table
             .chunks_exact(SECTION_RECORD_LEN)
             .map(Section::decode)
             .collect();
+        check_layout(&sections).map_err(corrupt)?;
         for s in &sections {
             let end = s
                 .offset
@@ -163,6 +226,7 @@ impl Database {
         if let Some(s) = &physics {
             want(s, 4)?;
         }
+        meta.check(physics.is_some()).map_err(corrupt)?;
         // Grids are stored `[occupied | empty]` (kind LEVEL0 + j) or, from version 2, as
         // occupied bits of perfect-information grids (PERFECT0 + j); never both.
         let has = |k: u32| sections.iter().any(|s| s.kind == k);
@@ -196,21 +260,37 @@ impl Database {
             version: header.version,
             derived_metric: std::sync::OnceLock::new(),
         };
-        db.view()?;
+        db.view()?
+            .check_grids()
+            .map_err(|e| db.corrupt(e.to_string()))?;
         if let Some(bad) = db
             .physics_labels()?
             .and_then(|p| p.iter().find(|v| !(0.0..=1.0).contains(*v)))
         {
-            return Err(DbError::Corrupt {
-                path: db.path.clone(),
-                what: format!("physics label {bad} is not a share in [0, 1]"),
-            });
+            return Err(db.corrupt(format!("physics label {bad} is not a share in [0, 1]")));
+        }
+        let objects = db.meta.sources.len();
+        for (i, rec) in db
+            .section(&db.entries)
+            .chunks_exact(ENTRY_RECORD_LEN)
+            .enumerate()
+        {
+            EntryMeta::decode(rec)
+                .check(objects)
+                .map_err(|what| db.corrupt(format!("entry {i}: {what}")))?;
         }
         Ok(db)
     }
 
+    fn corrupt(&self, what: String) -> DbError {
+        DbError::Corrupt {
+            path: self.path.clone(),
+            what,
+        }
+    }
+
     fn section(&self, s: &Section) -> &[u8] {
-        &self.map[s.offset as usize..(s.offset + s.len) as usize]
+        &self.map.as_slice()[s.offset as usize..(s.offset + s.len) as usize]
     }
 
     /// How the file stores its grids.
@@ -246,7 +326,12 @@ impl Database {
 
     /// Size of the file, bytes.
     pub fn file_len(&self) -> usize {
-        self.map.len()
+        self.map.as_slice().len()
+    }
+
+    /// True when the file is memory-mapped rather than read into memory.
+    pub fn is_mapped(&self) -> bool {
+        matches!(self.map, Bytes::Mapped(_))
     }
 
     /// Metadata of entry `i`, or `None` past the end.
@@ -332,21 +417,65 @@ impl Database {
         self.view_for(LabelSet::Stored)
     }
 
-    /// Checks every grid's bits (no cell both occupied and empty, no padding bit set) on top
-    /// of the checks `open` made. Returns the number of grids checked.
+    /// The rules that cost more than a pass over the file, on top of those `open` checked:
+    /// every entry's coarser grid levels are the downsampling of its finest grid (the
+    /// matcher's pruning is exact only then). Returns the number of entries checked.
     pub fn verify_grids(&self) -> Result<usize, DbError> {
         let view = self.view()?;
-        for level in 0..self.meta.spec.level_count() {
-            let n = self.meta.spec.levels()[level];
-            for e in 0..view.len() {
-                view.grid(level, e).map_err(|source| DbError::Corrupt {
-                    path: self.path.clone(),
-                    what: format!("entry {e}, level {n}: {source}"),
-                })?;
-            }
-        }
+        view.check_levels()
+            .map_err(|e| self.corrupt(e.to_string()))?;
         Ok(view.len())
     }
+}
+
+fn map_file(file: &std::fs::File) -> std::io::Result<Bytes> {
+    // SAFETY: the map is read-only, and graspmatch never writes a database in place (it
+    // writes a new file and renames it over the old one, whose inode stays intact), so the
+    // bytes cannot change under us unless another program writes or truncates the file: a
+    // truncation is a SIGBUS on the next read of a lost page, which the CLI reports as an
+    // error line (see `Storage::Map`).
+    Ok(Bytes::Mapped(unsafe { Mmap::map(file) }?))
+}
+
+/// Reads the whole file (of `len` bytes when opened) into `u64` words.
+fn read_file(file: &mut std::fs::File, len: u64) -> std::io::Result<Bytes> {
+    let len = usize::try_from(len).map_err(|_| std::io::Error::other("too large to read"))?;
+    let mut words = vec![0u64; len.div_ceil(8)];
+    let buf: &mut [u8] = &mut bytemuck::cast_slice_mut(&mut words)[..len];
+    // A file that shrank since its length was read is short here (the header check reports
+    // it truncated); one that grew is read up to the length it had.
+    let mut got = 0;
+    while got < len {
+        match file.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(Bytes::Owned(words, got))
+}
+
+/// Sections never overlap and no kind is listed twice (a table pointing two sections at the
+/// same bytes would let one checksum vouch for two meanings).
+fn check_layout(sections: &[Section]) -> Result<(), String> {
+    let mut by_offset: Vec<&Section> = sections.iter().collect();
+    by_offset.sort_by_key(|s| (s.offset, s.len));
+    for pair in by_offset.windows(2) {
+        if pair[0].offset.saturating_add(pair[0].len) > pair[1].offset {
+            return Err(format!(
+                "sections {} and {} overlap",
+                section_name(pair[0].kind),
+                section_name(pair[1].kind)
+            ));
+        }
+    }
+    let mut kinds: Vec<u32> = sections.iter().map(|s| s.kind).collect();
+    kinds.sort_unstable();
+    if let Some(k) = kinds.windows(2).find(|w| w[0] == w[1]) {
+        return Err(format!("section {} is listed twice", section_name(k[0])));
+    }
+    Ok(())
 }
 
 fn section_name(k: u32) -> String {

@@ -50,6 +50,21 @@ pub fn write_with_physics(
             entries.len()
         ))));
     }
+    meta.check(physics.is_some())
+        .map_err(|what| DbError::Corrupt {
+            path: path.to_path_buf(),
+            what: format!("would break the format: {what}"),
+        })?;
+    if let Some((i, what)) = entries
+        .iter()
+        .enumerate()
+        .find_map(|(i, e)| e.check(meta.sources.len()).err().map(|w| (i, w)))
+    {
+        return Err(DbError::Corrupt {
+            path: path.to_path_buf(),
+            what: format!("entry {i} would break the format: {what}"),
+        });
+    }
     if &meta.spec != grids.spec() {
         return Err(core(graspmatch_core::CoreError::ShapeMismatch(
             "the metadata's grid spec is not the grids'".into(),

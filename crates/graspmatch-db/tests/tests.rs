@@ -272,6 +272,7 @@ fn merge_carries_physics_labels_and_refuses_a_mix() {
     assert_eq!(m.physics_labels().expect("read"), Some(&want[..]));
     // A database without physics labels does not merge with one that has them.
     let c = dir().join("merge-pc.gmdb");
+    meta.label_kind = "metric".into();
     graspmatch_db::write(&c, &grids, &entries, &meta).expect("c");
     let dbs = [
         Database::open(&a).expect("a"),
@@ -353,4 +354,271 @@ fn perfect_encoding_halves_the_grids_and_matches_the_same() {
             grids.view().pyramid(e).expect("g")
         );
     }
+}
+
+/// A section record of a file: (kind, offset, length), and where the record is.
+fn sections(bytes: &[u8]) -> Vec<(u32, usize, usize, usize)> {
+    let u32_at = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().expect("4"));
+    let u64_at = |at: usize| u64::from_le_bytes(bytes[at..at + 8].try_into().expect("8"));
+    (0..u32_at(12) as usize)
+        .map(|i| {
+            let r = 64 + 32 * i;
+            (
+                u32_at(r),
+                u64_at(r + 8) as usize,
+                u64_at(r + 16) as usize,
+                r,
+            )
+        })
+        .collect()
+}
+
+/// Recomputes every checksum of a damaged file, so that only the format's other rules can
+/// catch the damage (the header's CRC covers bytes 0-63 with its own field zeroed, then the
+/// section table).
+fn reseal(bytes: &mut [u8]) {
+    for (_, off, len, r) in sections(bytes) {
+        let crc = crc32fast::hash(&bytes[off..off + len]);
+        bytes[r + 4..r + 8].copy_from_slice(&crc.to_le_bytes());
+    }
+    let n = sections(bytes).len();
+    let mut h = crc32fast::Hasher::new();
+    let mut head = bytes[..64].to_vec();
+    head[24..28].fill(0);
+    h.update(&head);
+    h.update(&bytes[64..64 + 32 * n]);
+    let crc = h.finalize();
+    bytes[24..28].copy_from_slice(&crc.to_le_bytes());
+}
+
+fn section_of(bytes: &[u8], kind: u32) -> (usize, usize, usize) {
+    sections(bytes)
+        .into_iter()
+        .find(|s| s.0 == kind)
+        .map(|(_, off, len, r)| (off, len, r))
+        .expect("section present")
+}
+
+/// Replaces `from` by `to` (padded with spaces to the same length) in the metadata JSON.
+fn edit_meta(bytes: &mut [u8], from: &str, to: &str) {
+    let (off, len, _) = section_of(bytes, 1);
+    let json = std::str::from_utf8(&bytes[off..off + len])
+        .expect("utf-8")
+        .to_string();
+    let at = json
+        .find(from)
+        .unwrap_or_else(|| panic!("{from} in {json}"));
+    assert!(to.len() <= from.len());
+    let new = format!("{to}{}", " ".repeat(from.len() - to.len()));
+    bytes[off + at..off + at + from.len()].copy_from_slice(new.as_bytes());
+}
+
+/// Damage that breaks a rule of the format, with every checksum recomputed afterwards:
+/// opening refuses each with the rule it breaks, naming the file.
+#[test]
+fn damage_with_checksums_recomputed_is_refused_by_the_rule_it_breaks() {
+    let (grids, entries, mut meta) = sample(6);
+    meta.label_kind = "both".into();
+    let path = dir().join("rules-good.gmdb");
+    let physics = [0.0, 1.0, 0.5, 0.25, 1.0, 0.0];
+    graspmatch_db::write_with_physics(&path, &grids, &entries, &meta, Some(&physics))
+        .expect("write");
+    let good = std::fs::read(&path).expect("read");
+    let entry_field = |bytes: &mut Vec<u8>, entry: usize, field: usize, value: f32| {
+        let (off, _, _) = section_of(bytes, 3);
+        let at = off + 40 * entry + field;
+        bytes[at..at + 4].copy_from_slice(&value.to_le_bytes());
+    };
+    type Damage = Box<dyn Fn(&mut Vec<u8>)>;
+    let cases: Vec<(&str, Damage, &str)> = vec![
+        (
+            "nan-quality",
+            Box::new(move |b| entry_field(b, 2, 36, f32::NAN)),
+            "entry 2: quality NaN is not finite",
+        ),
+        (
+            "nan-position",
+            Box::new(move |b| entry_field(b, 1, 12, f32::NAN)),
+            "entry 1: position",
+        ),
+        (
+            "zero-quaternion",
+            Box::new(move |b| entry_field(b, 0, 36 - 4, 0.0)),
+            "entry 0: orientation [0.0, 0.0, 0.0, 0.0] is not a unit quaternion",
+        ),
+        (
+            "object-index",
+            Box::new(|b| {
+                let (off, _, _) = section_of(b, 3);
+                b[off + 40 * 3..off + 40 * 3 + 4].copy_from_slice(&7u32.to_le_bytes());
+            }),
+            "entry 3: object index 7 is past the 2 source meshes",
+        ),
+        (
+            "physics-kind-without-section",
+            Box::new(|b| {
+                // The physics section's record becomes an unknown kind (skipped by readers).
+                let (_, _, r) = section_of(b, 4);
+                b[r..r + 4].copy_from_slice(&9u32.to_le_bytes());
+            }),
+            "label kind \"both\" needs a physics labels section",
+        ),
+        (
+            "unknown-label-kind",
+            Box::new(|b| edit_meta(b, "\"both\"", "\"bo\"")),
+            "label kind \"bo\" is not one of",
+        ),
+        (
+            "negative-gripper",
+            Box::new(|b| {
+                let (off, len, _) = section_of(b, 1);
+                let json = std::str::from_utf8(&b[off..off + len])
+                    .expect("utf-8")
+                    .to_string();
+                let key = "\"max_opening_m\":";
+                let at = json.find(key).expect("opening") + key.len();
+                let end = at + json[at..].find([',', '}']).expect("value end");
+                edit_meta(b, &json[at - key.len()..end], &format!("{key}-1"));
+            }),
+            "gripper",
+        ),
+        (
+            "overlapping-sections",
+            Box::new(|b| {
+                // The physics labels point at the labels' bytes (same length, same CRC).
+                let (off, _, _) = section_of(b, 2);
+                let (_, _, r) = section_of(b, 4);
+                b[r + 8..r + 16].copy_from_slice(&(off as u64).to_le_bytes());
+            }),
+            "overlap",
+        ),
+        (
+            "kind-listed-twice",
+            Box::new(|b| {
+                let (_, _, r) = section_of(b, 4);
+                b[r..r + 4].copy_from_slice(&2u32.to_le_bytes());
+            }),
+            "listed twice",
+        ),
+        (
+            "padding-bit",
+            Box::new(|b| {
+                // Level 1 has 25^3 = 15,625 cells: its last word of entry 0 has padding.
+                let (off, _, _) = section_of(b, (1 << 16) + 1);
+                let at = off + 8 * (15_625usize.div_ceil(64) - 1) + 7;
+                b[at] |= 0x80;
+            }),
+            "padding bits set in entry 0, level 1",
+        ),
+        (
+            "reserved-header",
+            Box::new(|b| b[40] = 1),
+            "reserved header bytes",
+        ),
+        (
+            "reserved-record",
+            Box::new(|b| {
+                let (_, _, r) = section_of(b, 2);
+                b[r + 30] = 1;
+            }),
+            "reserved bytes of section record",
+        ),
+    ];
+    for (name, damage, want) in cases {
+        let mut bad = good.clone();
+        damage(&mut bad);
+        reseal(&mut bad);
+        let file = format!("rules-{name}.gmdb");
+        let err = refused(&bad, &file);
+        assert!(matches!(err, DbError::Corrupt { .. }), "{name}: {err}");
+        assert!(err.to_string().contains(want), "{name}: {err}");
+    }
+    // Resealing alone changes nothing: the good file stays good.
+    let mut same = good.clone();
+    reseal(&mut same);
+    assert_eq!(same, good);
+}
+
+/// A version-1 file's grids must not have a cell both occupied and empty: refused at open.
+#[test]
+fn a_cell_both_occupied_and_empty_is_refused_at_open() {
+    let (grids, entries, meta) = sample(4);
+    let mut tri = GridDatabase::new_tri(grids.spec().clone());
+    for e in 0..grids.len() {
+        tri.push(&grids.view().pyramid(e).expect("entry"), grids.labels()[e])
+            .expect("push");
+    }
+    let path = dir().join("tri-rules.gmdb");
+    graspmatch_db::write(&path, &tri, &entries, &meta).expect("write");
+    let mut bad = std::fs::read(&path).expect("read");
+    // Level 3 (5 cells a side, 2 words a half): entry 2's first cell set in both halves.
+    let (off, _, _) = section_of(&bad, 16 + 3);
+    let entry = off + 8 * 4 * 2;
+    bad[entry] |= 1;
+    bad[entry + 16] |= 1;
+    reseal(&mut bad);
+    let err = refused(&bad, "tri-both.gmdb");
+    assert!(
+        err.to_string()
+            .contains("cells both occupied and empty in entry 2, level 3"),
+        "{err}"
+    );
+}
+
+/// A coarse level that is not the downsampling of its finest grid breaks the pruning's
+/// exactness: `open` (one pass) lets it through, `verify_grids` (the full check) refuses it.
+#[test]
+fn verify_finds_a_coarse_level_that_is_not_the_finest_downsampled() {
+    let (grids, entries, meta) = sample(5);
+    let path = dir().join("levels-good.gmdb");
+    graspmatch_db::write(&path, &grids, &entries, &meta).expect("write");
+    assert_eq!(
+        Database::open(&path)
+            .expect("open")
+            .verify_grids()
+            .expect("ok"),
+        5
+    );
+    let mut bad = std::fs::read(&path).expect("read");
+    let (off, _, _) = section_of(&bad, (1 << 16) + 2);
+    // Entry 3 of level 2 (10 cells a side, 16 words an entry): its first cell flipped.
+    bad[off + 8 * 16 * 3] ^= 1;
+    reseal(&mut bad);
+    let damaged = dir().join("levels-bad.gmdb");
+    std::fs::write(&damaged, &bad).expect("write");
+    let db = Database::open(&damaged).expect("one pass finds nothing");
+    let err = db.verify_grids().expect_err("the full check does");
+    assert!(
+        err.to_string()
+            .contains("entry 3: level 2 (10 cells a side) is not the downsampling"),
+        "{err}"
+    );
+}
+
+/// A database read into memory is a snapshot: truncating or rewriting the file afterwards
+/// changes nothing it returns (and never raises a signal).
+#[test]
+fn a_database_read_into_memory_survives_the_file_being_truncated() {
+    let (path, grids, _) = written("snapshot.gmdb", 8);
+    let db = Database::open_with(&path, graspmatch_db::Storage::Read).expect("open");
+    assert!(!db.is_mapped());
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&path)
+        .and_then(|f| f.set_len(100))
+        .expect("truncate");
+    let view = db.view().expect("view");
+    for e in 0..8 {
+        assert_eq!(
+            view.pyramid(e).expect("entry"),
+            grids.view().pyramid(e).expect("entry")
+        );
+    }
+    assert!(Database::open(&path).is_err());
+    let mapped = {
+        let (p, _, _) = written("mapped.gmdb", 3);
+        Database::open_with(&p, graspmatch_db::Storage::Map).expect("map")
+    };
+    assert!(mapped.is_mapped());
+    assert_eq!(mapped.len(), 3);
 }

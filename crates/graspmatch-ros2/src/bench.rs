@@ -103,7 +103,9 @@ pub fn synthetic_db(path: &Path, count: usize) -> Result<(), NodeError> {
         db.push(&p, label)?;
     }
     let entries = vec![graspmatch_db::EntryMeta::default(); db.len()];
-    let meta = graspmatch_db::DbMetadata::new(spec, Gripper::pr2());
+    let mut meta = graspmatch_db::DbMetadata::new(spec, Gripper::pr2());
+    meta.sources
+        .push(graspmatch_db::SourceMesh::synthetic("synthetic"));
     graspmatch_db::write(path, &db, &entries, &meta).map_err(|e| NodeError::Pipeline(e.into()))?;
     Ok(())
 }

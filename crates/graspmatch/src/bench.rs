@@ -379,7 +379,9 @@ pub fn run_extract(args: crate::cli::BenchExtractArgs) -> anyhow::Result<()> {
             None => {
                 let db = synthetic_db(&spec, args.db_grids.max(1), 1)?;
                 let entries = vec![graspmatch_db::EntryMeta::default(); db.len()];
-                let meta = graspmatch_db::DbMetadata::new(spec.clone(), Gripper::pr2());
+                let mut meta = graspmatch_db::DbMetadata::new(spec.clone(), Gripper::pr2());
+                meta.sources
+                    .push(graspmatch_db::SourceMesh::synthetic("synthetic"));
                 let p = dir.join("synthetic.gmdb");
                 graspmatch_db::write(&p, &db, &entries, &meta)?;
                 p

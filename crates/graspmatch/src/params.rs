@@ -105,6 +105,8 @@ mod tests {
         grids.push(&p, 1.0).expect("push");
         let mut meta = DbMetadata::new(spec, Gripper::pr2());
         meta.build = build;
+        meta.sources
+            .push(graspmatch_db::SourceMesh::synthetic("synthetic"));
         let path =
             std::env::temp_dir().join(format!("gm-params-{}-{name}.gmdb", std::process::id()));
         graspmatch_db::write(&path, &grids, &[EntryMeta::default()], &meta).expect("write");
