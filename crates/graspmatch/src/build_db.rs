@@ -40,11 +40,18 @@ pub fn was_interrupted() -> bool {
     interrupt_flag().load(Ordering::SeqCst)
 }
 
+/// The dataset parameters of `path` (validated, errors naming the file), else the defaults.
+pub fn read_dataset(path: Option<&std::path::Path>) -> anyhow::Result<DatasetParams> {
+    match path {
+        Some(path) => crate::params::read_toml::<DatasetParams>(path, "dataset parameters")?
+            .validated()
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display())),
+        None => Ok(DatasetParams::default()),
+    }
+}
+
 fn dataset_params(args: &BuildDbArgs) -> anyhow::Result<DatasetParams> {
-    let mut p = match &args.dataset {
-        Some(path) => crate::params::read_toml(path, "dataset parameters")?,
-        None => DatasetParams::default(),
-    };
+    let mut p = read_dataset(args.dataset.as_deref())?;
     if args.no_support_plane {
         p.support_plane = false;
     }

@@ -767,6 +767,15 @@ pub struct DefaultDbArgs {
     /// (`default-pr2-physics-t1-100.gmdb`), used without `--db` only when no default one is.
     #[arg(long)]
     pub trials: Option<u32>,
+    /// A TOML file of dataset parameters (grasps per object, sampling, quality metric), as
+    /// for `build-db`: a smaller database builds faster, a larger one may match better.
+    /// Another dataset names another cached file (`...-physics-d<digest>-100.gmdb`).
+    #[arg(long, value_name = "TOML")]
+    pub dataset: Option<PathBuf>,
+    /// Noisy views of each calibration object (default 2); another count names another
+    /// cached file (`...-v1-100.gmdb`).
+    #[arg(long)]
+    pub views: Option<usize>,
 }
 
 /// Arguments of `db calibrate`.
@@ -955,6 +964,11 @@ pub struct DemoArgs {
     /// Seed of the whole demo.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// A smaller run of every step (a third of the grasps, one physics trial each, one
+    /// view an object, four new objects): a smoke test of the whole pipeline; its figures
+    /// are not the demo's.
+    #[arg(long)]
+    pub quick: bool,
 }
 
 /// Arguments of `graspmatch plan`.

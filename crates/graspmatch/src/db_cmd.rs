@@ -276,6 +276,22 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
             labels.push_str(&format!("-t{n}"));
         }
     }
+    let dataset = crate::build_db::read_dataset(a.dataset.as_deref())?;
+    if dataset != graspmatch_geometry::dataset::DatasetParams::default() {
+        let json = serde_json::to_vec(&dataset)?;
+        labels.push_str(&format!(
+            "-d{}",
+            graspmatch_pipeline::build::mesh_digest(&json)
+        ));
+    }
+    const VIEWS: usize = 2;
+    let views = a.views.unwrap_or(VIEWS);
+    if !(1..=100).contains(&views) {
+        bail!("--views must be 1 to 100, got {views}");
+    }
+    if views != VIEWS {
+        labels.push_str(&format!("-v{views}"));
+    }
     let path = dir.join(default_name(&format!("{}-{labels}", a.gripper), a.objects));
     if path.exists() && !a.rebuild {
         let db = Database::open(&path)?;
@@ -306,7 +322,7 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
             out: raw.clone(),
             gripper: crate::gripper_arg::load(&a.gripper)?,
             config: graspmatch_pipeline::settings::preset(graspmatch_core::DEFAULT_PRESET)?,
-            dataset: graspmatch_geometry::dataset::DatasetParams::default(),
+            dataset,
             labels: match a.labels {
                 LabelsArg::Metric => graspmatch_pipeline::Labels::Metric,
                 // Stored first, so that matching uses them.
@@ -350,7 +366,7 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
         objects: calibration_objects,
         scenes: graspmatch_eval::runs::benchmark::SceneRequest {
             params: graspmatch_eval::generalisation::GeneralisationParams {
-                views: 2,
+                views,
                 object_counts: Vec::new(),
                 ..Default::default()
             },

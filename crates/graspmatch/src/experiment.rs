@@ -277,6 +277,7 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
         &runs::demo::DemoRequest {
             out_dir: a.out_dir.clone(),
             seed: a.seed,
+            quick: a.quick,
         },
         &Bars::default(),
         &crate::build_db::interrupt_flag(),

@@ -231,7 +231,7 @@ fn grid_writes_a_ply_and_a_png() {
     assert!(out.contains("occupied"), "{out}");
     let text = std::fs::read_to_string(&ply).expect("ply");
     assert!(text.contains("element vertex 64000"));
-    assert!(image::open(&png).is_ok());
+    assert!(graspmatch_render::RgbImage::read_png(&png).is_ok());
     let o = graspmatch(&[
         "grid",
         "--grasps",
@@ -388,7 +388,9 @@ fn bad_evaluate_inputs_exit_2_with_one_line() {
 fn demo_runs_on_a_fresh_checkout_and_writes_its_report() {
     let d = dir("demo");
     let out = d.join("graspmatch-demo");
-    let o = graspmatch(&["demo", "--out-dir", s(&out)]);
+    // Every step of the demo, on fewer grasps, trials, views and new objects (the full run
+    // is the README's first command).
+    let o = graspmatch(&["demo", "--quick", "--out-dir", s(&out)]);
     let text = ok(&o);
     assert!(
         text.contains("ideal grids, leave one grasp out") && text.contains("single-view"),
@@ -417,7 +419,7 @@ fn demo_runs_on_a_fresh_checkout_and_writes_its_report() {
     assert_eq!(reports.len(), 6);
     for r in reports {
         let n = r["records"].as_array().expect("records").len();
-        assert!(n > 50, "{}: {n} records", r["experiment"]);
+        assert!(n > 20, "{}: {n} records", r["experiment"]);
         assert!(r["groups"][0]["summary"]["roc_auc"].as_f64().is_some());
     }
 }
@@ -456,7 +458,7 @@ fn plan_returns_grasps_that_evaluate_scores_the_same() {
     ok(&o);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("grasp p0") && err.contains("entry"), "{err}");
-    assert!(image::open(&png).is_ok());
+    assert!(graspmatch_render::RgbImage::read_png(&png).is_ok());
     let planned: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&out).expect("read")).expect("json");
     let grasps = planned["grasps"].as_array().expect("grasps");

@@ -58,6 +58,10 @@ pub struct DemoRequest {
     pub out_dir: PathBuf,
     /// Seed of the grasps, views and trials.
     pub seed: u64,
+    /// A smaller run of every step (a third of the grasps, one physics trial each, one view
+    /// an object, four new objects): the whole pipeline in a fraction of the time, for a
+    /// smoke test. Its figures are not the demo's.
+    pub quick: bool,
 }
 
 /// What the demo made and measured.
@@ -78,6 +82,24 @@ pub struct DemoReport {
 
 /// The demo's new objects: one generated object of each family.
 const TEST_OBJECTS: u64 = 13;
+/// The quick demo's new objects: the first four families.
+const QUICK_TEST_OBJECTS: u64 = 4;
+
+/// The database's grasps: the builder's defaults, or about a third of them when `quick`.
+fn dataset(quick: bool) -> DatasetParams {
+    let full = DatasetParams::default();
+    if quick {
+        DatasetParams {
+            good_per_object: 20,
+            bad_per_object: 27,
+            colliding_per_object: 4,
+            max_candidates: 1500,
+            ..full
+        }
+    } else {
+        full
+    }
+}
 
 /// Runs the demo into `req.out_dir` (progress and its steps through `progress`; stops,
 /// with an error, when `stop` is raised).
@@ -95,6 +117,15 @@ pub fn demo(
         } else {
             Ok(())
         }
+    };
+    let mut physics = PhysicsParams::default();
+    if req.quick {
+        physics.trial.trials = 1;
+    }
+    let (views, per_class, test_objects) = if req.quick {
+        (1, 4, QUICK_TEST_OBJECTS)
+    } else {
+        (3, 8, TEST_OBJECTS)
     };
     let objects = dir.join("objects");
     out_dir(&objects)?;
@@ -117,9 +148,9 @@ pub fn demo(
             out: db_path.clone(),
             gripper: Gripper::pr2(),
             config: graspmatch_pipeline::settings::preset(graspmatch_core::DEFAULT_PRESET)?,
-            dataset: DatasetParams::default(),
+            dataset: dataset(req.quick),
             labels: Labels::Both,
-            physics: Some(PhysicsParams::default()),
+            physics: Some(physics),
             scale: 1.0,
             seed: req.seed,
             score: None,
@@ -156,14 +187,14 @@ pub fn demo(
         })?);
         check()?;
         progress.note(&format!(
-            "demo: experiment single-view (3 scans an object), parameters {preset}"
+            "demo: experiment single-view ({views} scans an object), parameters {preset}"
         ));
         reports.push(single_view(
             &db,
             &meshes,
             &SingleViewRequest {
-                views: 3,
-                per_class: 8,
+                views,
+                per_class,
                 noise: NoiseModel::kinect(),
                 seed: req.seed,
                 protocol: Protocol::LeaveOneObjectOut,
@@ -180,22 +211,22 @@ pub fn demo(
     check()?;
     let test = dir.join("test-objects");
     progress.note(&format!(
-        "demo: experiment generalisation ({TEST_OBJECTS} new objects, one view each, physics trials)"
+        "demo: experiment generalisation ({test_objects} new objects, one view each, physics trials)"
     ));
     graspmatch_geometry::generate::write_set(
         &test,
         req.seed.wrapping_add(1),
         0,
-        TEST_OBJECTS,
+        test_objects,
         &|| {},
         stop,
     )?;
     let scenes = SceneRequest {
         params: GeneralisationParams {
             views: 1,
-            planner: 24,
-            perturbed: 8,
-            random: 8,
+            planner: if req.quick { 8 } else { 24 },
+            perturbed: if req.quick { 4 } else { 8 },
+            random: if req.quick { 4 } else { 8 },
             noise: NoiseModel::kinect(),
             seed: req.seed,
             object_counts: Vec::new(),
