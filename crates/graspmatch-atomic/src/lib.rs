@@ -50,6 +50,40 @@ pub fn temp_path(target: &Path) -> PathBuf {
     target.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
 }
 
+/// Removes the temporary files of earlier writes to `target` whose process is gone (killed
+/// with SIGKILL or by a power cut, it could not remove its own): `.NAME.tmp-PID` beside it,
+/// for a PID with no `/proc/PID`. Elsewhere than Linux, nothing is removed. Best effort:
+/// a file that cannot be listed or removed is left.
+pub fn remove_stale(target: &Path) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let (Some(dir), Some(name)) = (target.parent(), target.file_name()) else {
+        return;
+    };
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let prefix = format!(".{}.tmp-", name.to_string_lossy());
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let file = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = file
+            .strip_prefix(&prefix)
+            .and_then(|p| p.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
 /// Replaces `path` (see [`target`]) by the file `fill` writes at the temporary path it is
 /// given (and syncs, if it wants the data on disk before the rename; [`write`] does).
 /// Nothing is left behind on an error.
@@ -64,6 +98,7 @@ pub fn write_with(
             path.display()
         )));
     }
+    remove_stale(&target);
     let tmp = temp_path(&target);
     let r = fill(&tmp).and_then(|()| std::fs::rename(&tmp, &target));
     if r.is_err() {
@@ -120,6 +155,26 @@ mod tests {
         std::fs::create_dir(&sub).expect("sub");
         assert!(write(&sub, b"x").is_err());
         assert!(sub.is_dir());
+    }
+
+    /// A temporary file of a process that is gone (kill -9) is removed by the next write;
+    /// one of a live process is left to it.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn the_next_write_removes_temporary_files_of_dead_processes() {
+        let d = dir("stale");
+        let f = d.join("a.json");
+        let dead = d.join(".a.json.tmp-4294967295");
+        let live = d.join(".a.json.tmp-1");
+        let other = d.join(".b.json.tmp-4294967295");
+        for p in [&dead, &live, &other] {
+            std::fs::write(p, b"half").expect("write");
+        }
+        write(&f, b"whole").expect("write");
+        assert!(!dead.exists());
+        assert!(live.exists(), "pid 1 is alive");
+        assert!(other.exists(), "another file's");
+        assert_eq!(std::fs::read(&f).expect("read"), b"whole");
     }
 
     #[cfg(unix)]

@@ -63,6 +63,40 @@ pub fn collect_meshes(paths: &[PathBuf]) -> Result<Vec<PathBuf>, PipelineError> 
     Ok(out)
 }
 
+/// Meshes whose bounding box is longer than this (metres, after `--scale`) are refused: no
+/// parallel-jaw gripper grasps a 5 m object; a household object in millimetres is 20-250 m.
+pub const MAX_MESH_EXTENT_M: f32 = 5.0;
+/// Meshes whose bounding box is shorter than this (metres) are refused (a mesh in metres
+/// given `--scale 0.001`).
+pub const MIN_MESH_EXTENT_M: f32 = 0.002;
+
+/// Refuses a mesh whose size is implausible for a gripper in metres, naming the file and
+/// the likely unit.
+fn check_mesh_units(mesh: &Mesh, file: &Path, scale: f32) -> Result<(), PipelineError> {
+    let (lo, hi) = mesh.bounds();
+    let size = hi - lo;
+    let longest = size.max_element();
+    let across = format!("{:.3} × {:.3} × {:.3} m", size.x, size.y, size.z);
+    if longest > MAX_MESH_EXTENT_M {
+        let hint = if scale == 1.0 {
+            "is it in millimetres? use --scale 0.001".to_string()
+        } else {
+            format!("is --scale {scale} right?")
+        };
+        return Err(PipelineError::Invalid(format!(
+            "{}: the mesh is {across} across, too large for a gripper: {hint}",
+            file.display()
+        )));
+    }
+    if longest < MIN_MESH_EXTENT_M {
+        return Err(PipelineError::Invalid(format!(
+            "{}: the mesh is {across} across, too small to grasp (is --scale {scale} right?)",
+            file.display()
+        )));
+    }
+    Ok(())
+}
+
 /// Refuses an output path that is one of the inputs (the output is written by a rename
 /// over it, which would replace the input).
 pub fn refuse_overwriting_input(out: &Path, inputs: &[PathBuf]) -> Result<(), PipelineError> {
@@ -263,6 +297,9 @@ pub fn build_database(
         .par_iter()
         .map(|f| Mesh::load(f, req.scale))
         .collect::<Result<_, GeometryError>>()?;
+    for (mesh, file) in meshes.iter().zip(&req.files) {
+        check_mesh_units(mesh, file, req.scale)?;
+    }
 
     progress.begin(Stage::Objects, req.files.len() as u64);
     let outcomes: Vec<Outcome> = meshes

@@ -28,6 +28,11 @@ pub fn open_matcher<'a>(
 /// and the sensor data, the scores file written.
 pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
     use graspmatch_pipeline::{Evaluator, EvaluatorOptions};
+    let mut inputs = args.sensor.files();
+    inputs.push(args.grasps.clone());
+    inputs.extend(args.db.clone());
+    inputs.extend(args.source.params.clone());
+    crate::sensor_args::refuse_outputs_over_inputs(&[args.out.as_deref()], &inputs)?;
     let db = Database::open(&crate::db_cmd::resolve_db(args.db.as_deref())?)?;
     let config = if args.source.params.is_some() || args.source.preset.is_some() {
         Some(crate::params::load(&args.source)?)

@@ -36,6 +36,17 @@ pub fn plan_params(
 
 /// Runs `plan`.
 pub fn run(args: PlanArgs) -> anyhow::Result<()> {
+    let mut inputs = args.sensor.files();
+    inputs.extend(args.db.clone());
+    inputs.extend(args.source.params.clone());
+    crate::sensor_args::refuse_outputs_over_inputs(
+        &[
+            args.out.as_deref(),
+            args.scene_png.as_deref(),
+            args.explain_png.as_deref(),
+        ],
+        &inputs,
+    )?;
     let db = Database::open(&crate::db_cmd::resolve_db(args.db.as_deref())?)?;
     let matcher = crate::evaluate::open_matcher(&db, &args.source, args.match_labels.set(), None)?;
     let gripper = db.metadata().gripper.clone();

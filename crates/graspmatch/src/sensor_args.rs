@@ -33,8 +33,36 @@ pub struct SensorArgs {
     pub depth_scale: f32,
     /// Metres per cloud unit (0.001 for clouds in millimetres): applied to the points and
     /// their viewpoint.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub cloud_scale: f32,
+}
+
+impl SensorArgs {
+    /// Every file these flags name (clouds, depth images, intrinsics, camera poses).
+    pub fn files(&self) -> Vec<PathBuf> {
+        [
+            &self.cloud,
+            &self.depth,
+            &self.intrinsics,
+            &self.camera_pose,
+        ]
+        .into_iter()
+        .flatten()
+        .cloned()
+        .collect()
+    }
+}
+
+/// Refuses each of `outputs` that is one of `inputs` (outputs are renamed over their path,
+/// which would replace the input), before anything is read.
+pub fn refuse_outputs_over_inputs(
+    outputs: &[Option<&std::path::Path>],
+    inputs: &[PathBuf],
+) -> anyhow::Result<()> {
+    for out in outputs.iter().flatten() {
+        graspmatch_pipeline::build::refuse_overwriting_input(out, inputs)?;
+    }
+    Ok(())
 }
 
 /// Clouds whose points span more than this (metres, bounding-box diagonal) are refused: no

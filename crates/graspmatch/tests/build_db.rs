@@ -113,9 +113,9 @@ fn build_info_verify_merge_and_match() {
         "200",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let img = image::open(&png).expect("a PNG").to_rgb8();
-    assert_eq!(img.dimensions(), (200, 200));
-    let red = img.pixels().filter(|p| p[0] > 120 && p[1] < 80).count();
+    let img = graspmatch_render::RgbImage::read_png(&png).expect("a PNG");
+    assert_eq!((img.width(), img.height()), (200, 200));
+    let red = img.pixels().filter(|p| p.0[0] > 120 && p.0[1] < 80).count();
     assert!(red > 100, "occupied cells drawn: {red} red pixels");
     let o = graspmatch(&[
         "render",
@@ -310,6 +310,68 @@ fn bad_inputs_exit_2_naming_the_problem_and_write_nothing() {
     }
 }
 
+/// kill -9 at any moment of a build leaves the previous complete database (or the new
+/// complete one), never a broken file; the next build removes the killed one's temporary file.
+#[test]
+fn kill_9_at_any_moment_leaves_the_previous_complete_database() {
+    let objs = objects("kill-9");
+    let d = dir("kill-9");
+    let out = d.join("x.gmdb");
+    let build_args = |seed: &str| {
+        vec![
+            "build-db".to_string(),
+            "--objects".into(),
+            s(&objs).into(),
+            "--out".into(),
+            s(&out).into(),
+            "--seed".into(),
+            seed.into(),
+        ]
+    };
+    let o = graspmatch(
+        &build_args("1")
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let old = std::fs::read(&out).expect("old");
+    for (i, ms) in [30u64, 300, 900, 1800, 3500].into_iter().enumerate() {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_graspmatch"))
+            .args(build_args(&(i + 2).to_string()))
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("spawn");
+        std::thread::sleep(std::time::Duration::from_millis(ms));
+        let _ = child.kill(); // SIGKILL: nothing of the process runs after it
+        let _ = child.wait();
+        let now = std::fs::read(&out).expect("a database is there");
+        let v = graspmatch(&["db", "verify", s(&out)]);
+        assert!(
+            v.status.success(),
+            "killed after {ms} ms: {}",
+            String::from_utf8_lossy(&v.stderr)
+        );
+        if now != old {
+            // The build finished before the kill: the new file, complete.
+            assert!(String::from_utf8_lossy(&v.stdout).contains("ok"));
+        }
+    }
+    // A build that runs to the end replaces it and leaves no temporary file of the killed.
+    let o = graspmatch(
+        &build_args("9")
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let names: Vec<String> = std::fs::read_dir(&d)
+        .expect("dir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["x.gmdb"], "{names:?}");
+}
+
 #[test]
 fn ctrl_c_leaves_no_database() {
     let objs = objects("ctrl-c");
@@ -406,7 +468,7 @@ fn physics_labels_end_to_end() {
         .sum();
     assert_eq!(total, 2 * (12 + 9), "{c}");
     assert!(
-        image::open(out_dir.join("labels.png"))
+        graspmatch_render::RgbImage::read_png(&out_dir.join("labels.png"))
             .expect("png")
             .width()
             > 500
@@ -950,8 +1012,16 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
 #[test]
 fn the_default_database_is_built_once_calibrated_and_used_without_db() {
     let cache = dir("default-cache");
-    // Metric labels and one physics trial a calibration grasp keep the test short; the
-    // default is physics labels and three trials.
+    // Metric labels, a third of the grasps, one calibration view and one physics trial a
+    // calibration grasp keep the test short; the default is physics labels, the builder's
+    // grasps, two views and three trials.
+    let dataset = cache.join("small.toml");
+    std::fs::create_dir_all(&cache).expect("cache");
+    std::fs::write(
+        &dataset,
+        "good_per_object = 20\nbad_per_object = 27\ncolliding_per_object = 4\nmax_candidates = 1500\n",
+    )
+    .expect("dataset");
     let run_default = || {
         graspmatch(&[
             "db",
@@ -962,13 +1032,29 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
             "metric",
             "--trials",
             "1",
+            "--views",
+            "1",
+            "--dataset",
+            s(&dataset),
             "--cache",
             s(&cache),
         ])
     };
     let o = run_default();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let path = cache.join("default-pr2-metric-t1-13.gmdb");
+    let names: Vec<String> = std::fs::read_dir(&cache)
+        .expect("cache")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".gmdb"))
+        .collect();
+    // The file's name says it is not the default database: another dataset, one view.
+    assert_eq!(names.len(), 1, "{names:?}");
+    let name = &names[0];
+    assert!(
+        name.starts_with("default-pr2-metric-t1-d") && name.ends_with("-v1-13.gmdb"),
+        "{name}"
+    );
+    let path = cache.join(name);
     assert!(path.exists());
     // The second time it is found, not built.
     let o = run_default();
