@@ -34,6 +34,7 @@ mod format;
 mod merge;
 mod meta;
 mod reader;
+mod sigbus;
 mod writer;
 
 pub use error::DbError;
@@ -41,4 +42,5 @@ pub use format::{FORMAT_VERSION, MAGIC};
 pub use merge::{copy_with_build, merge};
 pub use meta::{DbMetadata, EntryMeta, SourceMesh};
 pub use reader::{Database, LabelSet, READ_LIMIT_BYTES, Storage};
+pub use sigbus::exit_on_sigbus;
 pub use writer::{write, write_with_physics};

@@ -126,6 +126,9 @@ fn bench(args: &[String]) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
+    graspmatch_db::exit_on_sigbus(
+        b"graspmatch-ros2: error: a memory-mapped database file was truncated or rewritten in place by another program while in use; stopped\n",
+    );
     let args: Vec<String> = std::env::args().skip(1).collect();
     if args.first().map(String::as_str) == Some("bench") {
         init_logging("warn", "graspmatch-ros2 bench");

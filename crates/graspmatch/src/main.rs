@@ -26,30 +26,6 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-/// A memory-mapped database (only files over `graspmatch_db::READ_LIMIT_BYTES`; smaller
-/// ones are read into memory) that another program truncates under this process makes the
-/// next read of a lost page a SIGBUS. Say so on one line and exit 2, instead of dying of
-/// the signal: safe Rust raises SIGBUS in no other way.
-#[cfg(unix)]
-fn report_sigbus() {
-    extern "C" fn on_sigbus(_: libc::c_int) {
-        const MSG: &[u8] = b"graspmatch: error: a memory-mapped database file was truncated or rewritten in place by another program while in use; stopped\n";
-        // SAFETY: write(2) and _exit(2) are async-signal-safe; MSG is a static buffer.
-        unsafe {
-            libc::write(2, MSG.as_ptr().cast(), MSG.len());
-            libc::_exit(2);
-        }
-    }
-    // SAFETY: installs a handler before any thread starts; the handler only calls
-    // async-signal-safe functions and never returns to the faulting instruction.
-    unsafe {
-        let mut action: libc::sigaction = std::mem::zeroed();
-        action.sa_sigaction = on_sigbus as extern "C" fn(libc::c_int) as libc::sighandler_t;
-        libc::sigemptyset(&mut action.sa_mask);
-        libc::sigaction(libc::SIGBUS, &action, std::ptr::null_mut());
-    }
-}
-
 fn main() -> ExitCode {
     // A closed standard output (`graspmatch ... | head`) ends the process quietly with
     // status 141, as other Unix tools do, instead of a failed print: Rust starts with
@@ -60,8 +36,11 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    #[cfg(unix)]
-    report_sigbus();
+    // A memory-mapped database (over 4 GiB) truncated by another program under this
+    // process: one error line and exit 2, not death by the signal.
+    graspmatch_db::exit_on_sigbus(
+        b"graspmatch: error: a memory-mapped database file was truncated or rewritten in place by another program while in use; stopped\n",
+    );
     // A panic is a bug; still say it on one line.
     std::panic::set_hook(Box::new(|info| {
         let msg = info.to_string().replace('\n', " ");
