@@ -14,6 +14,13 @@ pub fn run(args: GridArgs) -> anyhow::Result<()> {
     if args.out_ply.is_none() && args.out_png.is_none() {
         bail!("nothing to write: give --out-ply FILE and/or --out-png FILE");
     }
+    let mut inputs = args.sensor.files();
+    inputs.push(args.grasps.clone());
+    inputs.extend(args.source.params.clone());
+    crate::sensor_args::refuse_outputs_over_inputs(
+        &[args.out_ply.as_deref(), args.out_png.as_deref()],
+        &inputs,
+    )?;
     let spec = crate::params::load(&args.source)?.spec()?;
     let gripper = crate::gripper_arg::load(&args.gripper)?;
     let grasps = read_grasps(&args.grasps)?;

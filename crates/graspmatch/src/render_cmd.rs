@@ -8,6 +8,10 @@ use crate::cli::RenderArgs;
 
 /// Runs `render`.
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
+    crate::sensor_args::refuse_outputs_over_inputs(
+        &[Some(args.out.as_path())],
+        std::slice::from_ref(&args.db),
+    )?;
     let db = Database::open(&args.db)?;
     if args.entry >= db.len() {
         bail!(

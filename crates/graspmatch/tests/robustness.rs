@@ -434,6 +434,22 @@ const CASES: &[Case] = &[
         exit: 2,
         says: "grasps.json",
     },
+    Case {
+        kind: "grasps file",
+        name: "grid-out-is-an-input",
+        files: &[],
+        args: "grid --grasps {grasps} --cloud {cloud} --out-ply {cloud}",
+        exit: 2,
+        says: "cloud.pcd: --out is an input",
+    },
+    Case {
+        kind: "database",
+        name: "render-out-is-the-db",
+        files: &[],
+        args: "render --db {db} --entry 0 --out {db}",
+        exit: 2,
+        says: "db.gmdb: --out is an input",
+    },
     // ---- meshes ----
     Case {
         kind: "mesh",
