@@ -121,7 +121,8 @@ fn status_name(s: Status) -> &'static str {
     }
 }
 
-/// A graspmatch database file, memory-mapped and checked on opening.
+/// A graspmatch database file, checked on opening and read into memory (a snapshot: the file
+/// changing afterwards changes nothing), or memory-mapped when asked.
 #[pyclass(name = "Database", module = "graspmatch", frozen)]
 struct PyDatabase {
     inner: Arc<Database>,
@@ -129,21 +130,36 @@ struct PyDatabase {
 
 #[pymethods]
 impl PyDatabase {
-    /// Opens and checks the database file at `path`.
+    /// Opens and checks the database file at `path`, read into memory; with `mmap=True`,
+    /// memory-mapped instead (no copy, pages shared between processes, but another program
+    /// truncating the file while it is open kills the process with SIGBUS).
     #[new]
-    fn new(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+    #[pyo3(signature = (path, mmap = false))]
+    fn new(py: Python<'_>, path: PathBuf, mmap: bool) -> PyResult<Self> {
+        let storage = if mmap {
+            graspmatch_db::Storage::Map
+        } else {
+            graspmatch_db::Storage::Read
+        };
         let db = py
-            .detach(|| Database::open(&path))
+            .detach(|| Database::open_with(&path, storage))
             .map_err(|e| pipeline_error(e.into()))?;
         Ok(Self {
             inner: Arc::new(db),
         })
     }
 
-    /// Opens and checks the database file at `path` (the same as `Database(path)`).
+    /// Opens and checks the database file at `path` (the same as `Database(path, mmap)`).
     #[staticmethod]
-    fn open(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
-        Self::new(py, path)
+    #[pyo3(signature = (path, mmap = false))]
+    fn open(py: Python<'_>, path: PathBuf, mmap: bool) -> PyResult<Self> {
+        Self::new(py, path, mmap)
+    }
+
+    /// True when the file is memory-mapped rather than read into memory.
+    #[getter]
+    fn mapped(&self) -> bool {
+        self.inner.is_mapped()
     }
 
     /// Number of grids (grasps) in the database.
@@ -239,7 +255,7 @@ impl PyEvaluator {
                 let path: PathBuf = db.extract().map_err(|_| {
                     value_error("db must be a graspmatch.Database or a path to a database file")
                 })?;
-                PyDatabase::new(py, path)?.inner
+                PyDatabase::new(py, path, false)?.inner
             }
         };
         let config = preset

@@ -69,6 +69,21 @@ def test_database_info(scene):
     assert "Database(" in repr(db)
 
 
+def test_an_open_database_is_a_snapshot(scene, tmp_path):
+    copy = tmp_path / "copy.gmdb"
+    copy.write_bytes((scene / "db.gmdb").read_bytes())
+    db = graspmatch.Database(copy)
+    assert not db.mapped
+    n = len(db)
+    with open(copy, "r+b") as f:
+        f.truncate(100)  # under the open database: it still holds the old data
+    assert len(db) == n and db.info()["entries"] == n
+    with pytest.raises(ValueError, match="copy.gmdb"):
+        graspmatch.Database(copy)
+    mapped = graspmatch.Database.open(scene / "db.gmdb", mmap=True)
+    assert mapped.mapped and len(mapped) == n
+
+
 def test_evaluate_equals_the_cli(scene):
     rows, _ = grasps_of(scene / "plan.json")
     want = json.loads((scene / "scores.json").read_text())["scores"]
