@@ -3,6 +3,10 @@
 
 use std::io::Write;
 
+/// The most pixels [`RgbImage::read_png`] reads (checked from the header before the
+/// memory is allocated: a header can claim any size).
+pub const MAX_READ_PIXELS: u64 = 1 << 26;
+
 /// One pixel: red, green and blue, 0 to 255.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Rgb(pub [u8; 3]);
@@ -93,6 +97,15 @@ impl RgbImage {
         let mut reader = png::Decoder::new(file)
             .read_info()
             .map_err(std::io::Error::other)?;
+        let info = reader.info();
+        if u64::from(info.width) * u64::from(info.height) > MAX_READ_PIXELS {
+            return Err(std::io::Error::other(format!(
+                "{}: {} × {} pixels is more than this reads",
+                path.display(),
+                info.width,
+                info.height
+            )));
+        }
         if reader.output_color_type() != (png::ColorType::Rgb, png::BitDepth::Eight) {
             return Err(std::io::Error::other(format!(
                 "{}: not an 8-bit RGB PNG",

@@ -306,16 +306,9 @@ pub fn read_depth_png(
             "depth scale must be positive, got {depth_scale_m}"
         )));
     }
-    let (width, height, depths) = guarded(path, || read_gray16(path))?;
-    if width != intrinsics.width || height != intrinsics.height {
-        return Err(SensorError::bad(
-            path,
-            format!(
-                "{width} × {height} pixels, the intrinsics say {} × {}",
-                intrinsics.width, intrinsics.height
-            ),
-        ));
-    }
+    let depths = guarded(path, || {
+        read_gray16(path, (intrinsics.width, intrinsics.height))
+    })?;
     Ok(DepthImage {
         intrinsics: *intrinsics,
         depth_m: depths
@@ -325,9 +318,10 @@ pub fn read_depth_png(
     })
 }
 
-/// The width, height and samples of a 16-bit greyscale PNG; any other PNG is refused,
-/// naming its colour type and bit depth.
-fn read_gray16(path: &Path) -> Result<(u32, u32, Vec<u16>), SensorError> {
+/// The samples of a 16-bit greyscale PNG of `(width, height)` pixels; any other PNG is
+/// refused, naming its size, or its colour type and bit depth. The size is checked from the
+/// header before the pixels' memory is allocated (a header can claim any size).
+fn read_gray16(path: &Path, (width, height): (u32, u32)) -> Result<Vec<u16>, SensorError> {
     let file = std::fs::File::open(path).map_err(io_err(path))?;
     let bad = |what: String| SensorError::bad(path, what);
     let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
@@ -336,6 +330,13 @@ fn read_gray16(path: &Path) -> Result<(u32, u32, Vec<u16>), SensorError> {
     let mut reader = decoder
         .read_info()
         .map_err(|e| bad(format!("not a readable PNG: {e}")))?;
+    let info = reader.info();
+    if (info.width, info.height) != (width, height) {
+        return Err(bad(format!(
+            "{} × {} pixels, the intrinsics say {width} × {height}",
+            info.width, info.height
+        )));
+    }
     let (color, depth) = reader.output_color_type();
     if (color, depth) != (png::ColorType::Grayscale, png::BitDepth::Sixteen) {
         return Err(bad(format!(
@@ -350,11 +351,10 @@ fn read_gray16(path: &Path) -> Result<(u32, u32, Vec<u16>), SensorError> {
     let frame = reader
         .next_frame(&mut buf)
         .map_err(|e| bad(format!("not a readable PNG: {e}")))?;
-    let samples = buf[..frame.buffer_size()]
+    Ok(buf[..frame.buffer_size()]
         .chunks_exact(2)
         .map(|b| u16::from_be_bytes([b[0], b[1]]))
-        .collect();
-    Ok((frame.width, frame.height, samples))
+        .collect())
 }
 
 /// Writes a depth image as a 16-bit PNG in millimetres, atomically.

@@ -429,6 +429,18 @@ fn bad_sensor_files_are_refused_naming_them() {
         &[0; 32],
     );
     assert!(read_depth_png(&d16, &i2, 0.001).is_err());
+    // Found by the depth_png fuzz target: a header claiming 8 × 1,179,537,545 pixels made the
+    // reader allocate 18.9 GB before looking (its header CRC made valid here: fuzzing builds
+    // skip PNG checksums); the size is now checked from the header.
+    let huge = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/fuzz-oom-huge-header.png");
+    let e = read_depth_png(&huge, &i2, 0.001)
+        .expect_err("a claimed size unlike the intrinsics")
+        .to_string();
+    assert!(
+        e.contains("fuzz-oom-huge-header.png") && e.contains("8 × 1179537545 pixels"),
+        "{e}"
+    );
     assert!(Observations::new(vec![]).is_err());
     assert!(
         Observations::new(vec![View::Cloud {

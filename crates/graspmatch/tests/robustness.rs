@@ -295,6 +295,23 @@ const CASES: &[Case] = &[
     },
     Case {
         kind: "depth image",
+        name: "depth-header-claims-a-billion-rows",
+        files: &[(
+            "d.png",
+            Content::Made(|_| {
+                // Found by fuzzing: the reader allocated 18.9 GB before checking the size.
+                read(
+                    &Path::new(env!("CARGO_MANIFEST_DIR"))
+                        .join("../graspmatch-sensor/tests/data/fuzz-oom-huge-header.png"),
+                )
+            }),
+        )],
+        args: "{evaluate} --depth {dir}/d.png --intrinsics {intrinsics} --camera-pose {camera}",
+        exit: 2,
+        says: "8 × 1179537545 pixels",
+    },
+    Case {
+        kind: "depth image",
         name: "intrinsics-size-differs",
         files: &[(
             "i.json",
