@@ -180,11 +180,3 @@ pub fn print_report(r: &graspmatch_pipeline::BuildReport, out: &Path) {
         );
     }
 }
-
-/// Refuses an output path that is one of the inputs (the output is written by a rename
-/// over it, which would replace the input).
-pub fn refuse_overwriting_input(out: &Path, inputs: &[PathBuf]) -> anyhow::Result<()> {
-    Ok(graspmatch_pipeline::build::refuse_overwriting_input(
-        out, inputs,
-    )?)
-}

@@ -166,7 +166,7 @@ fn merge(args: DbMergeArgs) -> anyhow::Result<()> {
     if args.inputs.is_empty() {
         bail!("db merge needs at least one input database");
     }
-    crate::build_db::refuse_overwriting_input(&args.out, &args.inputs)?;
+    crate::sensor_args::refuse_outputs_over_inputs(&[Some(args.out.as_path())], &args.inputs)?;
     let dbs = args
         .inputs
         .iter()

@@ -372,20 +372,15 @@ fn kill_9_at_any_moment_leaves_the_previous_complete_database() {
     assert_eq!(names, ["x.gmdb"], "{names:?}");
 }
 
-/// A SIGBUS (what a memory-mapped database truncated under the process raises; here sent by
-/// hand) ends the process with one error line and status 2, not death by the signal.
-#[cfg(unix)]
-#[test]
-fn a_sigbus_is_one_error_line_and_exit_2() {
-    let objs = objects("sigbus");
-    let d = dir("sigbus");
+/// A build far too long to finish, sent `signal` (a `kill` flag) 400 ms after it starts.
+fn signalled_build(objs: &Path, out: &Path, signal: &str) -> std::process::Child {
     let child = Command::new(env!("CARGO_BIN_EXE_graspmatch"))
         .args([
             "build-db",
             "--objects",
-            s(&objs),
+            s(objs),
             "--out",
-            s(&d.join("x.gmdb")),
+            s(out),
             "--max-candidates",
             "100000",
             "--good",
@@ -396,8 +391,19 @@ fn a_sigbus_is_one_error_line_and_exit_2() {
         .expect("spawn");
     std::thread::sleep(std::time::Duration::from_millis(400));
     let _ = Command::new("kill")
-        .args(["-BUS", &child.id().to_string()])
+        .args([signal, &child.id().to_string()])
         .status();
+    child
+}
+
+/// A SIGBUS (what a memory-mapped database truncated under the process raises; here sent by
+/// hand) ends the process with one error line and status 2, not death by the signal.
+#[cfg(unix)]
+#[test]
+fn a_sigbus_is_one_error_line_and_exit_2() {
+    let objs = objects("sigbus");
+    let d = dir("sigbus");
+    let child = signalled_build(&objs, &d.join("x.gmdb"), "-BUS");
     let o = child.wait_with_output().expect("wait");
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
@@ -410,25 +416,7 @@ fn ctrl_c_leaves_no_database() {
     let objs = objects("ctrl-c");
     let d = dir("interrupt");
     let out = d.join("x.gmdb");
-    let child = Command::new(env!("CARGO_BIN_EXE_graspmatch"))
-        .args([
-            "build-db",
-            "--objects",
-            s(&objs),
-            "--out",
-            s(&out),
-            "--max-candidates",
-            "100000",
-            "--good",
-            "100000",
-        ])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("spawn");
-    std::thread::sleep(std::time::Duration::from_millis(400));
-    let _ = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status();
+    let child = signalled_build(&objs, &out, "-INT");
     let o = child.wait_with_output().expect("wait");
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{err}");
