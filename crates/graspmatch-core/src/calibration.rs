@@ -22,10 +22,24 @@ pub enum Feature {
     Baseline,
     /// The share of the query grid's cells that were observed, in [0, 1].
     KnownFraction,
+    /// The lever of the grasped object's weight about the closing axis, in decimetres
+    /// (so that its weight is of the others' order under the fit's penalty); what the
+    /// grid, a 12 cm cube, cannot see (`graspmatch_plan::holding`).
+    LeverArm,
+    /// The grasped object's height above the support plane, in decimetres.
+    ObjectHeight,
+}
+
+impl Feature {
+    /// Whether the feature is measured on the scene around the grid (the grasped object's
+    /// extent and weight) rather than on the evaluation.
+    pub fn needs_scene(self) -> bool {
+        matches!(self, Feature::LeverArm | Feature::ObjectHeight)
+    }
 }
 
 /// The features of one evaluation, in the order of [`Feature`]'s variants.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Features {
     /// The graspable feature score.
     pub matching: f64,
@@ -33,6 +47,11 @@ pub struct Features {
     pub baseline: f64,
     /// The share of the grid known.
     pub known_fraction: f64,
+    /// The lever of the grasped object's weight about the closing axis, metres (0 when not
+    /// measured).
+    pub lever_arm_m: f64,
+    /// The grasped object's height above the support plane, metres (0 when not measured).
+    pub object_height_m: f64,
 }
 
 impl Features {
@@ -42,6 +61,8 @@ impl Features {
             Feature::Matching => self.matching,
             Feature::Baseline => self.baseline,
             Feature::KnownFraction => self.known_fraction,
+            Feature::LeverArm => 10.0 * self.lever_arm_m,
+            Feature::ObjectHeight => 10.0 * self.object_height_m,
         }
     }
 }
@@ -73,6 +94,12 @@ impl Calibration {
             ));
         }
         Ok(self)
+    }
+
+    /// Whether a feature it reads is measured on the scene around the grid
+    /// ([`Feature::needs_scene`]): the caller must then segment the view.
+    pub fn needs_scene(&self) -> bool {
+        self.features.iter().any(|f| f.needs_scene())
     }
 
     /// The probability that a grasp with features `x` holds, in (0, 1).
@@ -196,6 +223,7 @@ mod tests {
             matching: m,
             baseline: b,
             known_fraction: 0.5,
+            ..Features::default()
         }
     }
 

@@ -25,7 +25,7 @@ use graspmatch_geometry::sampling::gripper_pose;
 use graspmatch_geometry::stable::stable_poses;
 use graspmatch_geometry::{Mesh, Pose};
 use graspmatch_physics::{PhysicsObject, PhysicsParams, label_grasp, perturb};
-use graspmatch_plan::{PlanParams, candidates};
+use graspmatch_plan::{Holding, HoldingScene, PlanParams, candidates};
 use graspmatch_sensor::simulate::{NoiseModel, SimScene};
 use graspmatch_sensor::{Intrinsics, Observations, View};
 use rand::seq::SliceRandom;
@@ -168,12 +168,25 @@ pub struct Trial {
     /// The calibrated probability of holding (whole database), when a calibration was given.
     #[serde(default)]
     pub calibrated: Option<f64>,
+    /// What the view says about holding it beyond its grid (reports before it: zeros).
+    #[serde(default)]
+    pub holding: Holding,
 }
 
 impl Trial {
     /// Whether the grasp held (at least half the trials).
     pub fn holds(&self) -> bool {
         self.held >= 0.5
+    }
+
+    /// Its calibration features (its scores against the whole database).
+    pub fn features(&self) -> graspmatch_core::Features {
+        features(
+            self.full().matching,
+            self.baseline,
+            self.known_fraction,
+            &self.holding,
+        )
     }
 
     /// The score against the whole database.
@@ -326,6 +339,8 @@ pub struct SceneQuery {
     pub baseline: f64,
     /// Share of the grid's cells known.
     pub known_fraction: f64,
+    /// What the view says about holding it beyond its grid (the grasped object's lever).
+    pub holding: Holding,
     /// The grid pyramid extracted from the scene's view.
     pub pyramid: Pyramid,
 }
@@ -450,6 +465,10 @@ pub fn collect_scenes(
                 grasps.push((Kind::Perturbed, p));
             }
             let object_points: Vec<Vec3> = obs.points().filter(|p| p.z > 0.008).collect();
+            let holding_scene = HoldingScene::new(&graspmatch_plan::scene::segment(
+                &obs,
+                &plan_params.segmentation(),
+            ));
             for _ in 0..params.random {
                 if let Some(p) = random_grasp(&object_points, &mut rng) {
                     grasps.push((Kind::Random, p));
@@ -462,6 +481,7 @@ pub fn collect_scenes(
                     let grid = obs.extract(&pose, spec);
                     let base = baseline.score(&grid);
                     let known = grid.known_fraction();
+                    let holding = holding_scene.holding(&pose, gripper);
                     let pyramid = Pyramid::from_finest(spec, grid)?;
                     let (held, ran) = match truth.and_then(|t| t.get(scene, &pose)) {
                         Some(known) => known,
@@ -487,6 +507,7 @@ pub fn collect_scenes(
                         ran,
                         baseline: base,
                         known_fraction: known,
+                        holding,
                         pyramid,
                     })
                 })
@@ -578,11 +599,12 @@ pub fn score_scenes(
                 })
                 .collect::<Result<Vec<_>, ExperimentError>>()?;
             let calibrated = calibration.zip(scores.last()).map(|(c, s)| {
-                c.probability(&graspmatch_core::Features {
-                    matching: s.matching,
-                    baseline: q.baseline,
-                    known_fraction: q.known_fraction,
-                })
+                c.probability(&features(
+                    s.matching,
+                    q.baseline,
+                    q.known_fraction,
+                    &q.holding,
+                ))
             });
             Ok(Trial {
                 calibrated,
@@ -595,6 +617,7 @@ pub fn score_scenes(
                 ran: q.ran,
                 baseline: q.baseline,
                 known_fraction: q.known_fraction,
+                holding: q.holding,
                 scores,
             })
         })
@@ -642,26 +665,37 @@ pub fn generalisation(
 /// against the whole database): a logistic model of the matching score, the baseline's and
 /// the known share of the grid, lightly penalised.
 pub fn fit_calibration(outcome: &Outcome) -> Result<graspmatch_core::Calibration, ExperimentError> {
-    use graspmatch_core::{Calibration, Feature, Features};
+    use graspmatch_core::{Calibration, Features};
     let samples: Vec<(Features, bool)> = outcome
         .trials
         .iter()
-        .map(|t| {
-            (
-                Features {
-                    matching: t.full().matching,
-                    baseline: t.baseline,
-                    known_fraction: t.known_fraction,
-                },
-                t.holds(),
-            )
-        })
+        .map(|t| (t.features(), t.holds()))
         .collect();
-    Ok(Calibration::fit(
-        &[Feature::Matching, Feature::Baseline, Feature::KnownFraction],
-        &samples,
-        1.0,
-    )?)
+    Ok(Calibration::fit(CALIBRATION_FEATURES, &samples, 1.0)?)
+}
+
+/// The features `db calibrate` fits its model on.
+pub const CALIBRATION_FEATURES: &[graspmatch_core::Feature] = &[
+    graspmatch_core::Feature::Matching,
+    graspmatch_core::Feature::Baseline,
+    graspmatch_core::Feature::KnownFraction,
+];
+
+/// A calibration's features of a grasp: its matching and baseline scores, the known share
+/// of its grid and what the view says about holding it.
+pub fn features(
+    matching: f64,
+    baseline: f64,
+    known_fraction: f64,
+    holding: &Holding,
+) -> graspmatch_core::Features {
+    graspmatch_core::Features {
+        matching,
+        baseline,
+        known_fraction,
+        lever_arm_m: f64::from(holding.lever_arm_m),
+        object_height_m: f64::from(holding.object_height_m),
+    }
 }
 
 /// Summary figures of one scorer on a set of trials.
@@ -1032,6 +1066,7 @@ mod tests {
             baseline: 1.0 - score,
             known_fraction: 0.5,
             calibrated: None,
+            holding: Holding::default(),
             scores: vec![GraspScore {
                 db_objects: 1,
                 matching: score,

@@ -13,6 +13,7 @@ use rayon::prelude::*;
 
 use crate::PipelineError;
 use crate::settings::{ScoreKind, ScoreRule, config_for_db, score_for_db};
+use graspmatch_plan::{Holding, HoldingScene};
 
 /// What an [`Evaluator`] is asked for; every field left `None` takes what the database
 /// records (see [`crate::settings`]).
@@ -174,13 +175,26 @@ impl Evaluator {
         let pyramids = self.pyramids(obs, grasps)?;
         let baseline = Baseline::new(&self.db.metadata().spec, &self.db.metadata().gripper);
         let evals = matcher.evaluate_many(&pyramids, self.mode)?;
+        // The grasped objects' weight, when the score reads it: segmenting the view costs
+        // more than scoring a few grasps.
+        let holdings: Vec<Holding> = if self.rule.needs_scene() {
+            let scene = HoldingScene::new(&graspmatch_plan::scene::segment(
+                obs,
+                &graspmatch_plan::PlanParams::default().segmentation(),
+            ));
+            let gripper = &self.db.metadata().gripper;
+            grasps.iter().map(|g| scene.holding(g, gripper)).collect()
+        } else {
+            vec![Holding::default(); grasps.len()]
+        };
         Ok(evals
             .into_iter()
             .zip(&pyramids)
-            .map(|(e, q)| {
+            .zip(&holdings)
+            .map(|((e, q), h)| {
                 let b = baseline.score(q.finest());
                 GraspResult {
-                    score: self.rule.of(&e, b),
+                    score: self.rule.of(&e, b, h),
                     matching: e.score,
                     baseline: b,
                     status: e.status,

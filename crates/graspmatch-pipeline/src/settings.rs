@@ -192,8 +192,15 @@ impl ScoreRule {
         }
     }
 
-    /// The score of evaluation `e` whose baseline score is `baseline`, in [0, 1].
-    pub fn of(&self, e: &Evaluation, baseline: f64) -> f64 {
+    /// Whether the score reads the scene around the grid ([`graspmatch_plan::Holding`]):
+    /// the view must then be segmented.
+    pub fn needs_scene(&self) -> bool {
+        matches!(self, ScoreRule::Probability(c) if c.needs_scene())
+    }
+
+    /// The score of evaluation `e` whose baseline score is `baseline` and whose view says
+    /// `holding` of it, in [0, 1].
+    pub fn of(&self, e: &Evaluation, baseline: f64, holding: &graspmatch_plan::Holding) -> f64 {
         match self {
             ScoreRule::Matching => e.score,
             ScoreRule::Hybrid => graspmatch_core::hybrid_score(e.score, baseline),
@@ -201,6 +208,8 @@ impl ScoreRule {
                 matching: e.score,
                 baseline,
                 known_fraction: e.known_fraction,
+                lever_arm_m: f64::from(holding.lever_arm_m),
+                object_height_m: f64::from(holding.object_height_m),
             }),
         }
     }

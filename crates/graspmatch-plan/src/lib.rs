@@ -32,12 +32,14 @@
 //! ```
 
 pub mod approach;
+pub mod holding;
 pub mod index;
 pub mod planner;
 pub mod refusal;
 pub mod scene;
 
 pub use approach::SearchParams;
+pub use holding::{Holding, HoldingScene};
 pub use planner::{
     Candidates, DEFAULT_MIN_PROBABILITY, Plan, PlanError, PlanParams, PlanScore, PlannedGrasp,
     PointTest, candidates, plan,

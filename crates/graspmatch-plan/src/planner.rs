@@ -15,9 +15,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::approach::{Context, SearchParams, poses_at};
+use crate::holding::{Holding, HoldingScene};
 use crate::index::PointIndex;
 use crate::refusal::{ObjectShape, Refusal, Tally, refuse};
-use crate::scene::{Plane, clusters, fit_plane, normals};
+use crate::scene::{Plane, SegmentParams, Segmentation, normals, segment};
 
 /// Parameters of planning.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -121,6 +122,19 @@ impl Default for PlanParams {
     }
 }
 
+impl PlanParams {
+    /// The parameters of [`segment`]ing a scene.
+    pub fn segmentation(&self) -> SegmentParams {
+        SegmentParams {
+            plane_threshold_m: self.plane_threshold_m,
+            cluster_radius_m: self.cluster_radius_m,
+            min_cluster_points: self.min_cluster_points,
+            region: self.region,
+            seed: self.seed,
+        }
+    }
+}
+
 /// One planned grasp.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlannedGrasp {
@@ -132,6 +146,8 @@ pub struct PlannedGrasp {
     pub evaluation: Evaluation,
     /// The database-free baseline's score of its grid, in [0, 1].
     pub baseline: f64,
+    /// What the view says about holding it beyond its grid (the grasped object's lever).
+    pub holding: Holding,
     /// The score it was ranked by ([`PlanParams::score`]), in [0, 1].
     pub score: f64,
 }
@@ -292,6 +308,8 @@ pub struct Candidates {
     pub grasps: Vec<(usize, Pose)>,
     /// Each candidate's grid pyramid, extracted from the observations.
     pub pyramids: Vec<Pyramid>,
+    /// What the view says about holding each candidate beyond its grid.
+    pub holdings: Vec<Holding>,
     /// The support plane, if one was found.
     pub plane: Option<Plane>,
     /// Object clusters found (point counts, largest first).
@@ -318,6 +336,7 @@ pub fn plan(
     let Candidates {
         grasps: cands,
         pyramids,
+        holdings,
         plane,
         clusters: objs,
         shapes,
@@ -335,12 +354,15 @@ pub fn plan(
     let ranked: Vec<f64> = evals
         .iter()
         .zip(&base)
-        .map(|(e, &b)| match (params.score, &params.calibration) {
+        .zip(&holdings)
+        .map(|((e, &b), h)| match (params.score, &params.calibration) {
             (PlanScore::Matching, _) => e.score,
             (PlanScore::Probability, Some(c)) => c.probability(&graspmatch_core::Features {
                 matching: e.score,
                 baseline: b,
                 known_fraction: e.known_fraction,
+                lever_arm_m: f64::from(h.lever_arm_m),
+                object_height_m: f64::from(h.object_height_m),
             }),
             _ => graspmatch_core::hybrid_score(e.score, b),
         })
@@ -392,6 +414,7 @@ pub fn plan(
                 cluster: c,
                 evaluation: evals[i].clone(),
                 baseline: base[i],
+                holding: holdings[i],
                 score: ranked[i],
             });
         }
@@ -423,32 +446,15 @@ pub fn candidates(
 ) -> Result<Candidates, PlanError> {
     let mut timings = PlanTimings::default();
     let t = Instant::now();
-    let sensor = obs.origins().next().unwrap_or(Vec3::ZERO);
-    let points: Vec<Vec3> = obs.points().collect();
-    let plane = fit_plane(&points, sensor, params.plane_threshold_m, 300, params.seed);
-    // Points further from the plane than its noise stand on it: thin objects (cutlery)
-    // are only a few millimetres high.
-    let band = plane.map_or(params.plane_threshold_m, |pl| {
-        (5.0 * plane_noise(&points, &pl, params.plane_threshold_m))
-            .clamp(0.003, params.plane_threshold_m)
-    });
-    let in_region = |p: Vec3| {
-        params
-            .region
-            .is_none_or(|[lo, hi]| (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a]))
-    };
-    let above: Vec<u32> = (0..points.len() as u32)
-        .filter(|&i| {
-            let p = points[i as usize];
-            in_region(p) && plane.is_none_or(|pl| pl.distance(p) > band)
-        })
-        .collect();
-    let objs = clusters(
-        &points,
-        &above,
-        params.cluster_radius_m,
-        params.min_cluster_points,
-    );
+    let seg = segment(obs, &params.segmentation());
+    let holding = HoldingScene::new(&seg);
+    let Segmentation {
+        points,
+        sensor,
+        plane,
+        band_m: band,
+        objects: objs,
+    } = seg;
     if objs.is_empty() {
         return Err(PlanError::Nothing(
             "no object found on the support plane (or in the region)".into(),
@@ -597,7 +603,13 @@ pub fn candidates(
     if out.grasps.is_empty() {
         return Err(PlanError::NoGrasp(refusals));
     }
+    let holdings = out
+        .grasps
+        .iter()
+        .map(|(_, pose)| holding.holding(pose, gripper))
+        .collect();
     Ok(Candidates {
+        holdings,
         grasps: out.grasps,
         pyramids: out.pyramids,
         plane,
@@ -607,24 +619,6 @@ pub fn candidates(
         tallies: out.tallies,
         timings,
     })
-}
-
-/// The RMS distance from `plane` of the points within `threshold_m` of it (a subsample),
-/// metres: the sensor's noise on the table.
-fn plane_noise(points: &[Vec3], plane: &Plane, threshold_m: f32) -> f32 {
-    let step = (points.len() / 20_000).max(1);
-    let (mut sum, mut n) = (0.0f64, 0usize);
-    for p in points.iter().step_by(step) {
-        let d = plane.distance(*p);
-        if d.abs() < threshold_m {
-            sum += (d * d) as f64;
-            n += 1;
-        }
-    }
-    if n == 0 {
-        return threshold_m;
-    }
-    (sum / n as f64).sqrt() as f32
 }
 
 /// The poses tried at one point: its cluster, each pose with why it was dropped (if it

@@ -210,3 +210,89 @@ pub fn footprint_axis(pts: &[Vec3], plane: &Plane) -> Vec3 {
     }
     best.1
 }
+
+/// The parameters of [`segment`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmentParams {
+    /// Inlier distance of the support plane, metres.
+    pub plane_threshold_m: f32,
+    /// Points closer than this belong to the same object, metres.
+    pub cluster_radius_m: f32,
+    /// Smallest object, points.
+    pub min_cluster_points: usize,
+    /// Only points inside this box (world frame, `[min, max]`) are objects.
+    pub region: Option<[[f32; 3]; 2]>,
+    /// Seed of the plane's RANSAC.
+    pub seed: u64,
+}
+
+/// A segmented tabletop.
+#[derive(Debug, Clone)]
+pub struct Segmentation {
+    /// Every observed point, world frame.
+    pub points: Vec<Vec3>,
+    /// The first view's sensor origin.
+    pub sensor: Vec3,
+    /// The support plane, if one was found.
+    pub plane: Option<Plane>,
+    /// Points further than this from the plane stand on it, metres.
+    pub band_m: f32,
+    /// The objects: indices into `points`, largest first.
+    pub objects: Vec<Vec<u32>>,
+}
+
+/// Segments the observed points of `obs`: the support plane, then the clusters of the
+/// points standing on it (in `params.region`).
+pub fn segment(obs: &graspmatch_sensor::Observations, params: &SegmentParams) -> Segmentation {
+    let sensor = obs.origins().next().unwrap_or(Vec3::ZERO);
+    let points: Vec<Vec3> = obs.points().collect();
+    let plane = fit_plane(&points, sensor, params.plane_threshold_m, 300, params.seed);
+    // Points further from the plane than its noise stand on it: thin objects (cutlery)
+    // are only a few millimetres high.
+    let band_m = plane.map_or(params.plane_threshold_m, |pl| {
+        (5.0 * plane_noise(&points, &pl, params.plane_threshold_m))
+            .clamp(0.003, params.plane_threshold_m)
+    });
+    let in_region = |p: Vec3| {
+        params
+            .region
+            .is_none_or(|[lo, hi]| (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a]))
+    };
+    let above: Vec<u32> = (0..points.len() as u32)
+        .filter(|&i| {
+            let p = points[i as usize];
+            in_region(p) && plane.is_none_or(|pl| pl.distance(p) > band_m)
+        })
+        .collect();
+    let objects = clusters(
+        &points,
+        &above,
+        params.cluster_radius_m,
+        params.min_cluster_points,
+    );
+    Segmentation {
+        points,
+        sensor,
+        plane,
+        band_m,
+        objects,
+    }
+}
+
+/// The RMS distance from `plane` of the points within `threshold_m` of it (a subsample),
+/// metres: the sensor's noise on the table.
+fn plane_noise(points: &[Vec3], plane: &Plane, threshold_m: f32) -> f32 {
+    let step = (points.len() / 20_000).max(1);
+    let (mut sum, mut n) = (0.0f64, 0usize);
+    for p in points.iter().step_by(step) {
+        let d = plane.distance(*p);
+        if d.abs() < threshold_m {
+            sum += (d * d) as f64;
+            n += 1;
+        }
+    }
+    if n == 0 {
+        return threshold_m;
+    }
+    (sum / n as f64).sqrt() as f32
+}

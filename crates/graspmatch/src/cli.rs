@@ -800,6 +800,13 @@ pub struct CalibrateArgs {
     /// Where to write the tuning's report (tuning.md, tuning.json).
     #[arg(long, requires = "tune")]
     pub tune_report: Option<PathBuf>,
+    /// A calibration.json of an earlier run on the same objects and scenes: its physics
+    /// outcomes are reused (grasps found there by scene and exact pose are not tried again).
+    #[arg(long, value_name = "JSON")]
+    pub truth_from: Option<PathBuf>,
+    /// Where to write calibration.json: the model and every grasp it was fitted on.
+    #[arg(long, value_name = "DIR")]
+    pub report_dir: Option<PathBuf>,
     /// Scenes, grasps, physics and matching.
     #[command(flatten)]
     pub scenes: SceneArgs,

@@ -375,6 +375,8 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
         },
         tune: a.tune,
         tune_report: None,
+        truth_from: None,
+        report_dir: None,
         out: path.clone(),
     });
     let _ = std::fs::remove_file(&raw);

@@ -266,6 +266,8 @@ pub fn calibrate_request(a: &crate::cli::CalibrateArgs) -> anyhow::Result<Calibr
         scenes: scene_request(&a.scenes, &[])?,
         tune: a.tune,
         tune_report: a.tune_report.clone(),
+        truth_from: a.truth_from.clone(),
+        report_dir: a.report_dir.clone(),
         out: a.out.clone(),
     })
 }

@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use graspmatch_core::{Calibration, Features};
+use graspmatch_core::Calibration;
 use graspmatch_db::Database;
 use graspmatch_pipeline::{Progress, Stage};
 
@@ -30,6 +30,12 @@ pub struct CalibrateRequest {
     pub tune: bool,
     /// Where the tuning's `tuning.{md,json}` go, if anywhere.
     pub tune_report: Option<PathBuf>,
+    /// A `calibration.json` (or `generalisation.json`) of an earlier run of the same
+    /// scenes whose physics outcomes are reused.
+    pub truth_from: Option<PathBuf>,
+    /// Where `calibration.json` (the model and every grasp it was fitted on) goes, if
+    /// anywhere.
+    pub report_dir: Option<PathBuf>,
     /// The calibrated database to write (never one of the inputs).
     pub out: PathBuf,
 }
@@ -57,12 +63,18 @@ pub fn calibrate(
     graspmatch_pipeline::build::refuse_overwriting_input(&req.out, std::slice::from_ref(&req.db))?;
     let base = req.scenes.setting.config_for(&db)?;
     let labels = req.scenes.setting.labels;
+    let truth = req
+        .truth_from
+        .as_deref()
+        .map(super::benchmark::read_outcome)
+        .transpose()?
+        .map(|earlier| crate::generalisation::KnownTruth::from_trials(&earlier.trials));
     let scenes = collect_scenes(
         &db,
         &req.objects,
         Held::MustBeHeld,
         &req.scenes,
-        None,
+        truth.as_ref(),
         progress,
     )?;
     let tuning = if req.tune {
@@ -113,11 +125,7 @@ pub fn calibrate(
             .iter()
             .map(|t| {
                 let mut t = t.clone();
-                t.calibrated = Some(model.probability(&Features {
-                    matching: t.full().matching,
-                    baseline: t.baseline,
-                    known_fraction: t.known_fraction,
-                }));
+                t.calibrated = Some(model.probability(&t.features()));
                 t
             })
             .collect(),
@@ -125,6 +133,14 @@ pub fn calibrate(
     };
     let refs: Vec<&Trial> = calibrated.trials.iter().collect();
     let fit = summarise(&refs, Scorer::Calibrated, 0);
+    if let Some(dir) = &req.report_dir {
+        out_dir(dir)?;
+        // The outcome's shape, so that `--truth-from` reads it back.
+        let mut json = to_json(&calibrated)?;
+        json["model"] = to_json(&model)?;
+        json["fit"] = to_json(&fit)?;
+        write_json(&dir.join("calibration.json"), &json)?;
+    }
     let mut build = db.metadata().build.clone();
     if !build.is_object() {
         build = serde_json::json!({ "parts": build });
