@@ -28,13 +28,30 @@ pub enum Feature {
     LeverArm,
     /// The grasped object's height above the support plane, in decimetres.
     ObjectHeight,
+    /// How vertical the closing axis is, |closing axis · up| in [0, 1].
+    ClosingUp,
 }
 
 impl Feature {
+    /// Its name in a model's formula (and in files: the serde name).
+    pub fn name(self) -> &'static str {
+        match self {
+            Feature::Matching => "matching",
+            Feature::Baseline => "baseline",
+            Feature::KnownFraction => "known_fraction",
+            Feature::LeverArm => "lever_arm",
+            Feature::ObjectHeight => "object_height",
+            Feature::ClosingUp => "closing_up",
+        }
+    }
+
     /// Whether the feature is measured on the scene around the grid (the grasped object's
     /// extent and weight) rather than on the evaluation.
     pub fn needs_scene(self) -> bool {
-        matches!(self, Feature::LeverArm | Feature::ObjectHeight)
+        matches!(
+            self,
+            Feature::LeverArm | Feature::ObjectHeight | Feature::ClosingUp
+        )
     }
 }
 
@@ -52,6 +69,9 @@ pub struct Features {
     pub lever_arm_m: f64,
     /// The grasped object's height above the support plane, metres (0 when not measured).
     pub object_height_m: f64,
+    /// How vertical the closing axis is, |closing axis · up| in [0, 1] (0 when not
+    /// measured).
+    pub closing_up: f64,
 }
 
 impl Features {
@@ -63,6 +83,7 @@ impl Features {
             Feature::KnownFraction => self.known_fraction,
             Feature::LeverArm => 10.0 * self.lever_arm_m,
             Feature::ObjectHeight => 10.0 * self.object_height_m,
+            Feature::ClosingUp => self.closing_up,
         }
     }
 }
@@ -177,6 +198,18 @@ impl Calibration {
     }
 }
 
+/// The model as a formula: `sigmoid(-4.226 + 4.619 matching + ... - 3.490 closing_up)`.
+impl std::fmt::Display for Calibration {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "sigmoid({:.3}", self.bias)?;
+        for (feature, w) in self.features.iter().zip(&self.weights) {
+            let sign = if *w < 0.0 { '-' } else { '+' };
+            write!(f, " {sign} {:.3} {}", w.abs(), feature.name())?;
+        }
+        write!(f, ")")
+    }
+}
+
 /// The logistic function.
 pub fn sigmoid(z: f64) -> f64 {
     1.0 / (1.0 + (-z).exp())
@@ -237,6 +270,59 @@ mod tests {
             })
             .sum();
         ll - 0.5 * ridge * c.weights.iter().map(|w| w * w).sum::<f64>()
+    }
+
+    #[test]
+    fn scene_features_are_read_in_their_units_and_older_models_need_no_scene() {
+        let x = Features {
+            matching: 0.5,
+            lever_arm_m: 0.04,
+            closing_up: 0.25,
+            ..Features::default()
+        };
+        assert!((x.get(Feature::LeverArm) - 0.4).abs() < 1e-12);
+        assert_eq!(x.get(Feature::ClosingUp), 0.25);
+        // A model written before the scene features: three features, no scene needed.
+        let old: Calibration = toml::from_str(
+            "features = [\"matching\", \"baseline\", \"known_fraction\"]\n\
+             weights = [5.0, 2.0, 1.0]\nbias = -4.0\nfitted_on = 100\n",
+        )
+        .expect("an older model");
+        assert!(!old.needs_scene());
+        let new = Calibration {
+            features: vec![Feature::Matching, Feature::LeverArm],
+            weights: vec![5.0, -2.0],
+            bias: -2.0,
+            fitted_on: 10,
+        };
+        assert!(new.needs_scene());
+        assert_eq!(
+            new.to_string(),
+            "sigmoid(-2.000 + 5.000 matching - 2.000 lever_arm)"
+        );
+        for f in [
+            Feature::Matching,
+            Feature::Baseline,
+            Feature::KnownFraction,
+            Feature::LeverArm,
+            Feature::ObjectHeight,
+            Feature::ClosingUp,
+        ] {
+            let text = toml::to_string(&Calibration {
+                features: vec![f],
+                ..new.clone()
+            })
+            .expect("toml");
+            assert!(text.contains(&format!("\"{}\"", f.name())), "{text}");
+        }
+        // A longer lever, a lower probability.
+        let near = new.probability(&Features {
+            lever_arm_m: 0.0,
+            ..x
+        });
+        assert!(new.probability(&x) < near);
+        let text = toml::to_string(&new).expect("toml");
+        assert!(text.contains("\"lever_arm\""), "{text}");
     }
 
     proptest! {

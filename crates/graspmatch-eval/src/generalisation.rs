@@ -674,11 +674,18 @@ pub fn fit_calibration(outcome: &Outcome) -> Result<graspmatch_core::Calibration
     Ok(Calibration::fit(CALIBRATION_FEATURES, &samples, 1.0)?)
 }
 
-/// The features `db calibrate` fits its model on.
+/// The features `db calibrate` fits its model on: the scores and the known share, and
+/// two the grid cannot see, the lever of the object's weight about the closing axis and
+/// how vertical that axis is. Chosen by leave-objects-out cross-validation on the
+/// calibration objects of `db default` (ROC AUC 0.894 -> 0.918, planner candidates
+/// 0.797 -> 0.844; docs/generalisation.md, "Beyond the grid"); the object's height and
+/// length, the approach's tilt and the grasp's height added nothing.
 pub const CALIBRATION_FEATURES: &[graspmatch_core::Feature] = &[
     graspmatch_core::Feature::Matching,
     graspmatch_core::Feature::Baseline,
     graspmatch_core::Feature::KnownFraction,
+    graspmatch_core::Feature::LeverArm,
+    graspmatch_core::Feature::ClosingUp,
 ];
 
 /// A calibration's features of a grasp: its matching and baseline scores, the known share
@@ -695,6 +702,7 @@ pub fn features(
         known_fraction,
         lever_arm_m: f64::from(holding.lever_arm_m),
         object_height_m: f64::from(holding.object_height_m),
+        closing_up: f64::from(holding.closing_up),
     }
 }
 

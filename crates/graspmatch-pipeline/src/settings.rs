@@ -210,6 +210,7 @@ impl ScoreRule {
                 known_fraction: e.known_fraction,
                 lever_arm_m: f64::from(holding.lever_arm_m),
                 object_height_m: f64::from(holding.object_height_m),
+                closing_up: f64::from(holding.closing_up),
             }),
         }
     }

@@ -80,6 +80,10 @@ pub struct Holding {
     pub object_height_m: f32,
     /// The grasped object's observed footprint, longer side, metres (0 without one).
     pub object_length_m: f32,
+    /// How vertical the closing axis is: |closing axis · up|, in [0, 1] (1: one finger
+    /// above the other, which must then reach under what it holds).
+    #[serde(default)]
+    pub closing_up: f32,
 }
 
 /// The observed objects of a scene, ready to say which one a grasp holds and where its
@@ -158,10 +162,14 @@ impl HoldingScene {
 
     /// What holding a grasp at `pose` with `gripper` asks of it beyond its grid.
     pub fn holding(&self, pose: &Pose, gripper: &Gripper) -> Holding {
-        let Some(m) = self.grasped(pose, gripper).and_then(|c| self.object(c)) else {
-            return Holding::default();
-        };
         let closing = pose.rotation * Vec3::Y;
+        let closing_up = closing.dot(self.up).abs().min(1.0);
+        let Some(m) = self.grasped(pose, gripper).and_then(|c| self.object(c)) else {
+            return Holding {
+                closing_up,
+                ..Holding::default()
+            };
+        };
         // The weight's torque about the closing axis is up · ((com − centre) × closing)
         // times the weight: the lever is the offset along closing × up.
         let across = closing.cross(self.up);
@@ -170,6 +178,7 @@ impl HoldingScene {
             lever_arm_m: if lever.is_finite() { lever } else { 0.0 },
             object_height_m: m.height_m,
             object_length_m: m.footprint_m[0],
+            closing_up,
         }
     }
 }

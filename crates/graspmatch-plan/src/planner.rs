@@ -363,6 +363,7 @@ pub fn plan(
                 known_fraction: e.known_fraction,
                 lever_arm_m: f64::from(h.lever_arm_m),
                 object_height_m: f64::from(h.object_height_m),
+                closing_up: f64::from(h.closing_up),
             }),
             _ => graspmatch_core::hybrid_score(e.score, b),
         })

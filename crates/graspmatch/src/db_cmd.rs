@@ -86,16 +86,7 @@ fn info(db: &Database) -> anyhow::Result<()> {
         Err(e) => println!("matching      unreadable: {e}"),
     }
     match crate::params::calibration_for_db(db) {
-        Ok(Some(c)) => println!(
-            "calibration   fitted on {} grasps: p = sigmoid({:.3}{})",
-            c.fitted_on,
-            c.bias,
-            c.features
-                .iter()
-                .zip(&c.weights)
-                .map(|(f, w)| format!(" {w:+.3} {f:?}"))
-                .collect::<String>()
-        ),
+        Ok(Some(c)) => println!("calibration   fitted on {} grasps: p = {c}", c.fitted_on),
         Ok(None) => println!("calibration   none (graspmatch db calibrate)"),
         Err(e) => println!("calibration   unreadable: {e}"),
     }

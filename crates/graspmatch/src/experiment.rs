@@ -241,16 +241,11 @@ pub fn calibrate(req: &CalibrateRequest) -> anyhow::Result<()> {
     if let Some(t) = &r.tuning {
         print!("{}", graspmatch_eval::tune::markdown(t));
     }
-    let w = |i: usize| r.model.weights.get(i).copied().unwrap_or(0.0);
     println!(
-        "calibrated on {} grasps of {} scenes: p = sigmoid({:.3} + {:.3} matching + {:.3} baseline + {:.3} known); \
-         on them ROC AUC {}, ECE {}",
+        "calibrated on {} grasps of {} scenes: p = {}; on them ROC AUC {}, ECE {}",
         r.model.fitted_on,
         r.scenes,
-        r.model.bias,
-        w(0),
-        w(1),
-        w(2),
+        r.model,
         r.fit.roc_auc.map_or("n/a".into(), |x| format!("{x:.3}")),
         r.fit.ece.map_or("n/a".into(), |x| format!("{x:.3}")),
     );

@@ -906,6 +906,78 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = graspmatch(&["db", "verify", s(&cal)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The report of the fit: every grasp with its features beyond the grid, the model
+    // reading them; refitted from its physics outcomes it is the same model.
+    let calibrate_again = |out_db: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "db",
+            "calibrate",
+            "--db",
+            s(&db),
+            "--objects",
+            s(&objects),
+            "--out",
+            s(out_db),
+            "--planner",
+            "10",
+            "--perturbed",
+            "4",
+            "--random",
+            "4",
+            "--trials",
+            "1",
+            "--views",
+            "2",
+            "--preset",
+            "relaxed",
+        ];
+        args.extend(extra);
+        graspmatch(&args)
+    };
+    let rep = out.join("calibration-report");
+    let o = calibrate_again(&out.join("cal-a.gmdb"), &["--report-dir", s(&rep)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(rep.join("calibration.json")).expect("report"))
+            .expect("json");
+    let features: Vec<&str> = report["model"]["features"]
+        .as_array()
+        .expect("features")
+        .iter()
+        .filter_map(|f| f.as_str())
+        .collect();
+    assert!(
+        features.contains(&"lever_arm") && features.contains(&"closing_up"),
+        "{features:?}"
+    );
+    let trials = report["trials"].as_array().expect("trials");
+    let levers: Vec<f64> = trials
+        .iter()
+        .map(|t| t["holding"]["lever_arm_m"].as_f64().expect("lever"))
+        .collect();
+    assert!(
+        levers.iter().all(|&l| (0.0..0.5).contains(&l)),
+        "{levers:?}"
+    );
+    assert!(levers.iter().any(|&l| l > 0.005), "{levers:?}");
+    let o = calibrate_again(
+        &out.join("cal-b.gmdb"),
+        &["--truth-from", s(&rep.join("calibration.json"))],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let model = |p: &Path| {
+        let o = graspmatch(&["db", "info", s(p)]);
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .find(|l| l.starts_with("calibration"))
+            .map(str::to_owned)
+    };
+    assert!(model(&out.join("cal-a.gmdb")).is_some());
+    assert_eq!(
+        model(&out.join("cal-a.gmdb")),
+        model(&out.join("cal-b.gmdb"))
+    );
+    assert_eq!(model(&out.join("cal-a.gmdb")), model(&cal));
     let o = graspmatch(&[
         "experiment",
         "generalisation",
