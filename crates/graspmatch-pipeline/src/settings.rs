@@ -135,19 +135,22 @@ pub fn score_for_db(asked: Option<ScoreKind>, db: &Database) -> Result<ScoreKind
     Ok(score)
 }
 
-/// The score `plan` ranks its candidates by: `asked` when given, else the build's choice
-/// when it is the matching score (a physics-labelled database), else as
-/// [`score_for_db`]. Why the two differ: on the planning benchmark (65 new objects and 10
-/// clutter scenes, `db default`'s database) ranking by the matching score holds the first
-/// grasp in 0.723 of single-object scenes and 1.000 in clutter, by the calibrated
-/// probability 0.677 and 0.800 (docs/planning.md); the probability is still what
-/// `evaluate` reports, being the calibrated one.
+/// The score `plan` ranks its candidates by: `asked` when given, else the calibrated
+/// probability when the database's calibration reads the scene around the grid (the
+/// grasped object's lever, the closing axis's tilt), else the build's choice when it is the
+/// matching score (a physics-labelled database), else as [`score_for_db`]. Why: on the
+/// planning benchmark (65 new objects and 10 clutter scenes, `db default`'s database) a
+/// calibration of the scores alone ranked worse than the matching score (the first grasp
+/// held in 0.677 of single-object scenes against 0.723), one that reads the scene ranks
+/// better (0.769 against 0.738 on the same database; clutter 0.900 against 1.000, one scene
+/// of ten; docs/planning.md).
 pub fn plan_score_for_db(
     asked: Option<ScoreKind>,
     db: &Database,
 ) -> Result<ScoreKind, PipelineError> {
     if asked.is_none()
         && db.metadata().build.get("score").and_then(|v| v.as_str()) == Some("matching")
+        && !calibration_for_db(db)?.is_some_and(|c| c.needs_scene())
     {
         return Ok(ScoreKind::Matching);
     }

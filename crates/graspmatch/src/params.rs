@@ -183,6 +183,25 @@ mod tests {
             plan_score_for_db(Some(ScoreKind::Probability), &calibrated).expect("score"),
             ScoreKind::Probability
         );
+        // A calibration that reads the scene (the object's lever) ranks better than the
+        // matching score: planning ranks by it.
+        let with_scene = db_with(
+            "with-scene",
+            serde_json::json!({ "matching": paper, "settings_version": SETTINGS_VERSION,
+                "score": "matching", "calibration": graspmatch_core::Calibration {
+                    features: vec![graspmatch_core::Feature::Matching, graspmatch_core::Feature::LeverArm],
+                    weights: vec![4.0, -2.0],
+                    ..calibration.clone()
+                } }),
+        );
+        assert_eq!(
+            plan_score_for_db(None, &with_scene).expect("score"),
+            ScoreKind::Probability
+        );
+        assert_eq!(
+            plan_score_for_db(Some(ScoreKind::Matching), &with_scene).expect("score"),
+            ScoreKind::Matching
+        );
         // No record: the default. An unreadable record: an error naming the file.
         let bare = db_with("bare", serde_json::json!({}));
         assert_eq!(load_for_db(&none(), &bare).expect("bare"), recommended);
