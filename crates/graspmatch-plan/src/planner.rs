@@ -545,11 +545,20 @@ pub fn candidates(
         pool.shuffle(rng);
         pool
     };
+    // Sizes with the shape prior for the unseen side: one view of a ball shows half its
+    // depth, and a ball a little wider than the opening is then not refused but grazed.
     let shapes: Vec<ObjectShape> = objs
         .iter()
         .map(|ids| {
             let pts: Vec<Vec3> = ids.iter().map(|&i| points[i as usize]).collect();
-            ObjectShape::measure(&pts, plane.as_ref())
+            let mut whole = pts.clone();
+            if let Some(pl) = &plane {
+                whole.extend(mirrored(&pts, pl));
+            }
+            ObjectShape {
+                points: pts.len(),
+                ..ObjectShape::measure(&whole, plane.as_ref())
+            }
         })
         .collect();
     tracing::debug!(?shapes, "object shapes");
