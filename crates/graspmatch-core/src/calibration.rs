@@ -6,7 +6,10 @@
 //! is not exactly what the quality metric called good. A logistic model of a few features
 //! of the evaluation, fitted on physics outcomes of grasps of *training* objects matched
 //! with their own object left out, maps the scores to a probability of holding whose
-//! reliability curve can be checked (`experiment generalisation`).
+//! reliability curve can be checked (`experiment generalisation`). Two of the features are
+//! not of the grid but of the scene around it, which the caller measures
+//! (`graspmatch_plan::holding`): the lever of the grasped object's weight about the closing
+//! axis and how vertical that axis is ([`Feature::needs_scene`]).
 
 use serde::{Deserialize, Serialize};
 
