@@ -286,6 +286,16 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
     let path = dir.join(default_name(&format!("{}-{labels}", a.gripper), a.objects));
     if path.exists() && !a.rebuild {
         let db = Database::open(&path)?;
+        // A database cached by an earlier version keeps its model, which does not read the
+        // grasped object's lever: valid, but it ranks and calibrates worse.
+        if crate::params::calibration_for_db(&db)?.is_some_and(|c| !c.needs_scene()) {
+            eprintln!(
+                "graspmatch db default: {}: calibrated on the scores alone, by an earlier \
+                 version; --rebuild fits the model that also reads the object's lever \
+                 (docs/generalisation.md)",
+                path.display()
+            );
+        }
         println!("{} ({} grids; cached)", path.display(), db.len());
         return Ok(());
     }

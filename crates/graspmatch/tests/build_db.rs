@@ -1152,6 +1152,32 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
     // The second time it is found, not built.
     let o = run_default();
     assert!(String::from_utf8_lossy(&o.stdout).contains("cached"));
+    assert!(
+        o.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // One cached by an earlier version (its model reads the scores alone) is used, with a
+    // hint that --rebuild fits the current model.
+    let current = std::fs::read(&path).expect("read");
+    let db = graspmatch_db::Database::open(&path).expect("open");
+    let mut build = db.metadata().build.clone();
+    build["calibration"] = serde_json::json!({
+        "features": ["matching", "baseline", "known_fraction"],
+        "weights": [5.0, 2.0, 1.0], "bias": -4.0, "fitted_on": 100
+    });
+    let older = cache.join("older.tmp");
+    graspmatch_db::copy_with_build(&db, build, &older).expect("copy");
+    drop(db);
+    std::fs::rename(&older, &path).expect("rename");
+    let o = run_default();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--rebuild") && err.contains("scores alone"),
+        "{err}"
+    );
+    std::fs::write(&path, current).expect("restore");
     // A scene of a generated object it never held, and two grasps.
     let scan = dir("default-scan");
     let objs = dir("default-objs");
