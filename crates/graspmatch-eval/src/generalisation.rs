@@ -181,12 +181,8 @@ impl Trial {
 
     /// Its calibration features (its scores against the whole database).
     pub fn features(&self) -> graspmatch_core::Features {
-        features(
-            self.full().matching,
-            self.baseline,
-            self.known_fraction,
-            &self.holding,
-        )
+        self.holding
+            .features(self.full().matching, self.baseline, self.known_fraction)
     }
 
     /// The score against the whole database.
@@ -599,12 +595,7 @@ pub fn score_scenes(
                 })
                 .collect::<Result<Vec<_>, ExperimentError>>()?;
             let calibrated = calibration.zip(scores.last()).map(|(c, s)| {
-                c.probability(&features(
-                    s.matching,
-                    q.baseline,
-                    q.known_fraction,
-                    &q.holding,
-                ))
+                c.probability(&q.holding.features(s.matching, q.baseline, q.known_fraction))
             });
             Ok(Trial {
                 calibrated,
@@ -687,24 +678,6 @@ pub const CALIBRATION_FEATURES: &[graspmatch_core::Feature] = &[
     graspmatch_core::Feature::LeverArm,
     graspmatch_core::Feature::ClosingUp,
 ];
-
-/// A calibration's features of a grasp: its matching and baseline scores, the known share
-/// of its grid and what the view says about holding it.
-pub fn features(
-    matching: f64,
-    baseline: f64,
-    known_fraction: f64,
-    holding: &Holding,
-) -> graspmatch_core::Features {
-    graspmatch_core::Features {
-        matching,
-        baseline,
-        known_fraction,
-        lever_arm_m: f64::from(holding.lever_arm_m),
-        object_height_m: f64::from(holding.object_height_m),
-        closing_up: f64::from(holding.closing_up),
-    }
-}
 
 /// Summary figures of one scorer on a set of trials.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -207,14 +207,9 @@ impl ScoreRule {
         match self {
             ScoreRule::Matching => e.score,
             ScoreRule::Hybrid => graspmatch_core::hybrid_score(e.score, baseline),
-            ScoreRule::Probability(c) => c.probability(&graspmatch_core::Features {
-                matching: e.score,
-                baseline,
-                known_fraction: e.known_fraction,
-                lever_arm_m: f64::from(holding.lever_arm_m),
-                object_height_m: f64::from(holding.object_height_m),
-                closing_up: f64::from(holding.closing_up),
-            }),
+            ScoreRule::Probability(c) => {
+                c.probability(&holding.features(e.score, baseline, e.known_fraction))
+            }
         }
     }
 }

@@ -86,6 +86,26 @@ pub struct Holding {
     pub closing_up: f32,
 }
 
+impl Holding {
+    /// A calibration's features of a grasp: its `matching` and `baseline` scores, the
+    /// `known_fraction` of its grid, and these measurements of it.
+    pub fn features(
+        &self,
+        matching: f64,
+        baseline: f64,
+        known_fraction: f64,
+    ) -> graspmatch_core::Features {
+        graspmatch_core::Features {
+            matching,
+            baseline,
+            known_fraction,
+            lever_arm_m: f64::from(self.lever_arm_m),
+            object_height_m: f64::from(self.object_height_m),
+            closing_up: f64::from(self.closing_up),
+        }
+    }
+}
+
 /// The observed objects of a scene, ready to say which one a grasp holds and where its
 /// weight is.
 #[derive(Debug, Clone)]

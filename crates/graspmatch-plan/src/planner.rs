@@ -357,14 +357,9 @@ pub fn plan(
         .zip(&holdings)
         .map(|((e, &b), h)| match (params.score, &params.calibration) {
             (PlanScore::Matching, _) => e.score,
-            (PlanScore::Probability, Some(c)) => c.probability(&graspmatch_core::Features {
-                matching: e.score,
-                baseline: b,
-                known_fraction: e.known_fraction,
-                lever_arm_m: f64::from(h.lever_arm_m),
-                object_height_m: f64::from(h.object_height_m),
-                closing_up: f64::from(h.closing_up),
-            }),
+            (PlanScore::Probability, Some(c)) => {
+                c.probability(&h.features(e.score, b, e.known_fraction))
+            }
             _ => graspmatch_core::hybrid_score(e.score, b),
         })
         .collect();

@@ -880,35 +880,7 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("box.stl"));
     // Calibration on the training objects (their own grasps left out), then the benchmark
     // reports the calibrated probability beside the other scores.
-    let cal = out.join("calibrated.gmdb");
-    let o = graspmatch(&[
-        "db",
-        "calibrate",
-        "--db",
-        s(&db),
-        "--objects",
-        s(&objects),
-        "--out",
-        s(&cal),
-        "--planner",
-        "10",
-        "--perturbed",
-        "4",
-        "--random",
-        "4",
-        "--trials",
-        "1",
-        "--views",
-        "2",
-        "--preset",
-        "relaxed",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let o = graspmatch(&["db", "verify", s(&cal)]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    // The report of the fit: every grasp with its features beyond the grid, the model
-    // reading them; refitted from its physics outcomes it is the same model.
-    let calibrate_again = |out_db: &Path, extra: &[&str]| {
+    let calibrate = |out_db: &Path, extra: &[&str]| {
         let mut args = vec![
             "db",
             "calibrate",
@@ -934,8 +906,15 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
         args.extend(extra);
         graspmatch(&args)
     };
+    let cal = out.join("calibrated.gmdb");
+    let o = calibrate(&cal, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = graspmatch(&["db", "verify", s(&cal)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The report of the fit: every grasp with its features beyond the grid, the model
+    // reading them; refitted from its physics outcomes it is the same model.
     let rep = out.join("calibration-report");
-    let o = calibrate_again(&out.join("cal-a.gmdb"), &["--report-dir", s(&rep)]);
+    let o = calibrate(&out.join("cal-a.gmdb"), &["--report-dir", s(&rep)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(rep.join("calibration.json")).expect("report"))
@@ -960,7 +939,7 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
         "{levers:?}"
     );
     assert!(levers.iter().any(|&l| l > 0.005), "{levers:?}");
-    let o = calibrate_again(
+    let o = calibrate(
         &out.join("cal-b.gmdb"),
         &["--truth-from", s(&rep.join("calibration.json"))],
     );

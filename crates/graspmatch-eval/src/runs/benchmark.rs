@@ -95,6 +95,15 @@ pub fn benchmark_scenes(
     )
 }
 
+/// The physics outcomes of an earlier report (`generalisation.json` or
+/// `calibration.json`), when one is named.
+pub fn read_truth(json: Option<&Path>) -> Result<Option<KnownTruth>, ExperimentError> {
+    Ok(json
+        .map(read_outcome)
+        .transpose()?
+        .map(|earlier| KnownTruth::from_trials(&earlier.trials)))
+}
+
 /// A `generalisation.json` an earlier run wrote, read back.
 pub fn read_outcome(json: &Path) -> Result<Outcome, ExperimentError> {
     let bytes = std::fs::read(json).map_err(ExperimentError::io(json))?;
@@ -139,12 +148,7 @@ pub fn generalisation(
 ) -> Result<BenchmarkRun<Outcome>, ExperimentError> {
     let db = Database::open(&req.db)?;
     let calibration = graspmatch_pipeline::settings::calibration_for_db(&db)?;
-    let truth = req
-        .truth_from
-        .as_deref()
-        .map(read_outcome)
-        .transpose()?
-        .map(|earlier| KnownTruth::from_trials(&earlier.trials));
+    let truth = read_truth(req.truth_from.as_deref())?;
     let outcome = benchmark_scenes(
         &db,
         &req.objects,

@@ -63,12 +63,7 @@ pub fn calibrate(
     graspmatch_pipeline::build::refuse_overwriting_input(&req.out, std::slice::from_ref(&req.db))?;
     let base = req.scenes.setting.config_for(&db)?;
     let labels = req.scenes.setting.labels;
-    let truth = req
-        .truth_from
-        .as_deref()
-        .map(super::benchmark::read_outcome)
-        .transpose()?
-        .map(|earlier| crate::generalisation::KnownTruth::from_trials(&earlier.trials));
+    let truth = super::benchmark::read_truth(req.truth_from.as_deref())?;
     let scenes = collect_scenes(
         &db,
         &req.objects,
