@@ -275,20 +275,32 @@ pub fn rejected(t: &PointTest<'_>, pose: &Pose) -> Option<Reject> {
     let within = |b: &graspmatch_core::Aabb, p: Vec3| {
         (0..3).all(|a| p[a] > b.min[a] + shrink && p[a] < b.max[a] - shrink)
     };
-    index.near(pose.translation, reach, |i| {
-        if hit {
+    // Only points in a box count, so a bucket whose every point is too far from all the
+    // boxes is skipped untested: most of the reach sphere is outside the gripper.
+    let slack = index.bucket_reach();
+    let grown = boxes.all().map(|b| b.grown(slack));
+    index.near_buckets(pose.translation, reach, |centre, ids| {
+        let c = pose.inverse_transform_point(centre).to_array();
+        if hit || !grown.iter().any(|b| b.contains(c)) {
             return;
         }
-        let p = pose.inverse_transform_point(points[i as usize]);
-        if within(&boxes.fingers[0], p) || within(&boxes.fingers[1], p) || within(&boxes.palm, p) {
-            hit = true;
-        } else if boxes.closing_region.contains(p.to_array()) {
-            // A surface at a pad's inner face as it opens fully most likely goes on
-            // through the finger (a ball wider than the opening, seen from one side).
-            if p.y.abs() > half_gap - pad_margin_m {
+        for &i in ids {
+            let p = pose.inverse_transform_point(points[i as usize]);
+            if within(&boxes.fingers[0], p)
+                || within(&boxes.fingers[1], p)
+                || within(&boxes.palm, p)
+            {
                 hit = true;
+                return;
+            } else if boxes.closing_region.contains(p.to_array()) {
+                // A surface at a pad's inner face as it opens fully most likely goes on
+                // through the finger (a ball wider than the opening, seen from one side).
+                if p.y.abs() > half_gap - pad_margin_m {
+                    hit = true;
+                    return;
+                }
+                inside += 1;
             }
-            inside += 1;
         }
     });
     if hit {

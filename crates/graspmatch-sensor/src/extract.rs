@@ -27,6 +27,7 @@ use graspmatch_geometry::Pose;
 
 use crate::camera::DepthImage;
 use crate::error::SensorError;
+use crate::project::DepthTest;
 use crate::raycast::traverse;
 
 /// One registered view of the scene.
@@ -396,37 +397,13 @@ fn free_cells(
             );
             let base = k_mat * camera_from_world.transform_point(base_w);
             let (cx, cy, cz) = (k_mat * (r * dx), k_mat * (r * dy), k_mat * (r * dz));
-            let w = intr.width;
-            let (wf, hf) = (intr.width as f32, intr.height as f32);
-            let depth = &image.depth_m;
-            let mut idx = 0;
-            for k in 0..n {
-                for j in 0..n {
-                    let mut p = base + cy * j as f32 + cz * k as f32;
-                    let mut bits = 0u64;
-                    for _ in 0..n {
-                        if p.z > 0.0 {
-                            let inv = 1.0 / p.z;
-                            let (u, v) = (p.x * inv, p.y * inv);
-                            if u >= 0.0 && v >= 0.0 && u < wf && v < hf {
-                                let d = depth[v as usize * w as usize + u as usize];
-                                if d > 0.0 && p.z < d - margin {
-                                    bits |= 1 << (idx % 64);
-                                }
-                            }
-                        }
-                        p += cx;
-                        idx += 1;
-                        if idx % 64 == 0 {
-                            empty[idx / 64 - 1] |= bits;
-                            bits = 0;
-                        }
-                    }
-                    if idx % 64 != 0 {
-                        empty[idx / 64] |= bits;
-                    }
-                }
-            }
+            let test = DepthTest {
+                depth: &image.depth_m,
+                width: intr.width,
+                height: intr.height,
+                margin_m: margin,
+            };
+            test.free_bits(n, base, [cx, cy, cz], empty);
         }
         Projector::Spherical {
             basis,

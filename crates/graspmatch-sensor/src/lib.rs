@@ -9,6 +9,7 @@ pub mod camera;
 pub mod error;
 pub mod extract;
 pub mod io;
+pub mod project;
 pub mod raycast;
 pub mod simulate;
 

@@ -8,6 +8,7 @@ use graspmatch_geometry::{Mesh, Pose};
 use graspmatch_sensor::io::{
     read_cloud, read_depth_png, read_intrinsics, read_pose, write_depth_png, write_pcd,
 };
+use graspmatch_sensor::project::DepthTest;
 use graspmatch_sensor::raycast::traverse;
 use graspmatch_sensor::simulate::{NoiseModel, SimScene};
 use graspmatch_sensor::{Intrinsics, Observations, View, look_at};
@@ -80,6 +81,69 @@ proptest! {
             prop_assert!(t0 <= t1 + 1e-6, "cell {i} {j} {k} not on the segment");
         }
     }
+
+    /// The depth image's free-space test on whole rows (eight cells at a time where the
+    /// CPU has AVX2) sets exactly the bits of the cell-by-cell reference, for grids whose
+    /// rows run partly out of the image and behind the camera, on images with holes, and
+    /// for row lengths that are not a multiple of eight.
+    #[test]
+    fn the_depth_test_on_rows_equals_the_cell_by_cell_reference(
+        n in 1usize..20,
+        (width, height) in (1u32..24, 1u32..18),
+        depths in prop::collection::vec(prop_oneof![Just(0.0f32), 0.05f32..1.5], 24 * 18),
+        z0 in -0.2f32..1.2,
+        pixel0 in prop::array::uniform2(-6.0f32..30.0),
+        steps in prop::array::uniform3(prop::array::uniform3(-0.05f32..0.05)),
+        pixel_steps in prop::array::uniform3(prop::array::uniform2(-2.0f32..2.0)),
+        margin_m in 0.0f32..0.01,
+        start in any::<u64>(),
+    ) {
+        let depth = &depths[..(width * height) as usize];
+        let test = DepthTest { depth, width, height, margin_m };
+        // Homogeneous pixel coordinates: (u z, v z, z), each step moving the pixel and the
+        // depth a little.
+        let base = Vec3::new(pixel0[0] * z0, pixel0[1] * z0, z0);
+        let steps = [0, 1, 2].map(|a| {
+            let dz = steps[a][2];
+            Vec3::new(pixel_steps[a][0] * 0.05 + steps[a][0], pixel_steps[a][1] * 0.05 + steps[a][1], dz)
+        });
+        let words = (n * n * n).div_ceil(64);
+        // Bits already set stay set: both start from the same pattern.
+        let mut fast = vec![start & 0x5555_5555_0000_ffff; words];
+        let mut reference = fast.clone();
+        test.free_bits(n, base, steps, &mut fast);
+        test.free_bits_reference(n, base, steps, &mut reference);
+        prop_assert_eq!(fast, reference);
+    }
+}
+
+#[test]
+fn the_depth_test_of_an_image_of_the_wrong_size_sees_nothing() {
+    let depth = vec![1.0f32; 10];
+    let test = DepthTest {
+        depth: &depth,
+        width: 4,
+        height: 4,
+        margin_m: 0.0,
+    };
+    let mut bits = vec![0u64; 1];
+    let base = Vec3::new(0.5, 0.5, 0.5);
+    let steps = [
+        Vec3::new(0.25, 0.0, 0.0),
+        Vec3::new(0.0, 0.25, 0.0),
+        Vec3::ZERO,
+    ];
+    test.free_bits(2, base, steps, &mut bits);
+    test.free_bits_reference(2, base, steps, &mut bits);
+    assert_eq!(bits, vec![0]);
+    // The right size: the centres at depth 0.5 lie before the returns at 1 m.
+    let depth = vec![1.0f32; 16];
+    let test = DepthTest {
+        depth: &depth,
+        ..test
+    };
+    test.free_bits(2, base, steps, &mut bits);
+    assert_eq!(bits, vec![0xff]);
 }
 
 #[test]
