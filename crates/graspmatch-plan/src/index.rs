@@ -77,6 +77,23 @@ impl PointIndex {
         }
     }
 
+    /// Calls `f(centre, ids)` for every non-empty bucket that overlaps the box `[lo, hi]`
+    /// (world frame, metres), with the bucket's centre as in
+    /// [`near_buckets`](Self::near_buckets): every point inside the box is in one of them.
+    pub fn in_box(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(Vec3, &[u32])) {
+        let (a, b) = (Self::key(lo, self.cell), Self::key(hi, self.cell));
+        for x in a.0..=b.0 {
+            for y in a.1..=b.1 {
+                for z in a.2..=b.2 {
+                    if let Some(ids) = self.buckets.get(&(x, y, z)) {
+                        let corner = Vec3::new(x as f32, y as f32, z as f32);
+                        f((corner + Vec3::splat(0.5)) * self.cell, ids);
+                    }
+                }
+            }
+        }
+    }
+
     /// Half a bucket's diagonal, metres, with a little slack for rounding: no point of a
     /// bucket is farther than this from its centre.
     pub fn bucket_reach(&self) -> f32 {

@@ -262,11 +262,6 @@ pub fn rejected(t: &PointTest<'_>, pose: &Pose) -> Option<Reject> {
             return Some(Reject::BelowTable);
         }
     }
-    let reach = 0.5
-        * (gripper.finger_length_m
-            + 2.0 * gripper.palm_depth_m
-            + gripper.palm_width_m
-            + gripper.max_opening_m);
     let (mut hit, mut inside) = (false, 0usize);
     let half_gap = boxes.closing_region.max[1];
     // Points within 2 mm of a box face are not counted as inside it (noise on a surface the
@@ -275,11 +270,24 @@ pub fn rejected(t: &PointTest<'_>, pose: &Pose) -> Option<Reject> {
     let within = |b: &graspmatch_core::Aabb, p: Vec3| {
         (0..3).all(|a| p[a] > b.min[a] + shrink && p[a] < b.max[a] - shrink)
     };
-    // Only points in a box count, so a bucket whose every point is too far from all the
-    // boxes is skipped untested: most of the reach sphere is outside the gripper.
+    // Only points in a box count: the buckets overlapping the world-frame bounds of the
+    // boxes' corners hold them all, and of those a bucket whose every point is too far
+    // from all the boxes is skipped untested.
     let slack = index.bucket_reach();
     let grown = boxes.all().map(|b| b.grown(slack));
-    index.near_buckets(pose.translation, reach, |centre, ids| {
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for b in boxes.all() {
+        for c in 0..8 {
+            let corner = Vec3::from(std::array::from_fn(|a| {
+                if c >> a & 1 == 1 { b.max[a] } else { b.min[a] }
+            }));
+            let w = pose.transform_point(corner);
+            (lo, hi) = (lo.min(w), hi.max(w));
+        }
+    }
+    // Rounding in the transform: a point on a box's face may land a hair outside.
+    let (lo, hi) = (lo - Vec3::splat(1e-5), hi + Vec3::splat(1e-5));
+    index.in_box(lo, hi, |centre, ids| {
         let c = pose.inverse_transform_point(centre).to_array();
         if hit || !grown.iter().any(|b| b.contains(c)) {
             return;
