@@ -440,14 +440,13 @@ fn map_file(file: &std::fs::File) -> std::io::Result<Bytes> {
 /// Reads the whole file (of `len` bytes when opened) into `u64` words.
 fn read_file(file: &mut std::fs::File, len: u64) -> std::io::Result<Bytes> {
     let len = usize::try_from(len).map_err(|_| std::io::Error::other("too large to read"))?;
-    // Refused with an error, not an abort, when the memory is not there.
-    let mut words: Vec<u64> = Vec::new();
-    words.try_reserve_exact(len.div_ceil(8)).map_err(|_| {
+    // Refused with an error, not an abort, when the memory is not there; in huge pages
+    // where the kernel gives them, since matching reads entries at random.
+    let mut words = crate::memory::zeroed_words(len.div_ceil(8)).ok_or_else(|| {
         std::io::Error::other(format!(
             "not enough memory to read its {len} bytes (open it memory-mapped: Storage::Map)"
         ))
     })?;
-    words.resize(len.div_ceil(8), 0);
     let buf: &mut [u8] = &mut bytemuck::cast_slice_mut(&mut words)[..len];
     // A file that shrank since its length was read is short here (the header check reports
     // it truncated); one that grew is read up to the length it had.

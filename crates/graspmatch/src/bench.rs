@@ -46,8 +46,45 @@ fn pool(threads: usize) -> anyhow::Result<rayon::ThreadPool> {
 
 /// Where the benchmark's database lives.
 enum Holder {
-    Synthetic(GridDatabase),
+    Synthetic(Advised),
     File(Box<graspmatch_db::Database>),
+}
+
+/// A database built in memory, its grids copied into memory advised for huge pages as the
+/// database reader holds a file it reads (`graspmatch_db::memory`): the benchmark then
+/// measures matching as `evaluate` and `plan` do it on a database file.
+struct Advised {
+    spec: graspmatch_core::GridSpec,
+    encoding: graspmatch_core::Encoding,
+    levels: Vec<Vec<u64>>,
+    labels: Vec<f32>,
+}
+
+impl Advised {
+    fn new(db: GridDatabase) -> anyhow::Result<Self> {
+        let levels = (0..db.spec().level_count())
+            .map(|l| {
+                graspmatch_db::memory::copy_words(db.level_words(l))
+                    .context("not enough memory for the synthetic database")
+            })
+            .collect::<anyhow::Result<_>>()?;
+        Ok(Self {
+            spec: db.spec().clone(),
+            encoding: db.encoding(),
+            levels,
+            labels: db.labels().to_vec(),
+        })
+    }
+
+    fn view(&self) -> anyhow::Result<graspmatch_core::DatabaseView<'_>> {
+        let levels = self.levels.iter().map(|l| l.as_slice()).collect();
+        Ok(graspmatch_core::DatabaseView::with_encoding(
+            self.spec.clone(),
+            self.encoding,
+            levels,
+            &self.labels,
+        )?)
+    }
 }
 
 /// `count` synthetic database grids (see `graspmatch_core::synth`), with a progress bar.
@@ -128,11 +165,15 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
         .max(args.reference_queries);
     let holder = match &args.db {
         Some(path) => Holder::File(Box::new(graspmatch_db::Database::open(path)?)),
-        None => Holder::Synthetic(synthetic_db(&spec, args.db_grids, args.seed)?),
+        None => Holder::Synthetic(Advised::new(synthetic_db(
+            &spec,
+            args.db_grids,
+            args.seed,
+        )?)?),
     };
     let (view, gripper, queries) = match &holder {
         Holder::Synthetic(db) => (
-            db.view(),
+            db.view()?,
             Gripper::pr2(),
             query_pyramids(&spec, &Gripper::pr2(), max_q, args.seed ^ 0xA5A5_5A5A),
         ),
@@ -171,9 +212,23 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
         bail!("internal error: results differ between 1 and {threads} threads");
     }
 
-    let eq = &queries[..args.exhaustive_queries.max(1)];
+    // Only queries that are scanned: an all-unknown query, or one the collision veto stops,
+    // returns before reading the database and would inflate the bandwidth figure.
+    let stops_early = |q: &Pyramid| {
+        q.levels().iter().all(|g| g.is_all_unknown())
+            || (matcher.config().collision_veto && matcher.collides(q))
+    };
+    let mut eq: Vec<Pyramid> = queries
+        .iter()
+        .filter(|q| !stops_early(q))
+        .take(args.exhaustive_queries.max(1))
+        .cloned()
+        .collect();
+    if eq.is_empty() {
+        eq = queries[..1].to_vec();
+    }
     let t = Instant::now();
-    all.install(|| matcher.evaluate_many(eq, MatchMode::Exhaustive))?;
+    all.install(|| matcher.evaluate_many(&eq, MatchMode::Exhaustive))?;
     let ex_s = t.elapsed().as_secs_f64();
     let grid_bytes = view.grid_bytes_per_entry() as f64;
     let exhaustive_qps = eq.len() as f64 / ex_s;
@@ -473,10 +528,10 @@ pub fn run_plan(args: crate::cli::BenchPlanArgs) -> anyhow::Result<()> {
     let obs = graspmatch_sensor::Observations::new(vec![view])?;
     let holder = match &args.db {
         Some(p) => Holder::File(Box::new(graspmatch_db::Database::open(p)?)),
-        None => Holder::Synthetic(synthetic_db(&spec, args.db_grids.max(1), 1)?),
+        None => Holder::Synthetic(Advised::new(synthetic_db(&spec, args.db_grids.max(1), 1)?)?),
     };
     let (db_view, gripper) = match &holder {
-        Holder::Synthetic(db) => (db.view(), Gripper::pr2()),
+        Holder::Synthetic(db) => (db.view()?, Gripper::pr2()),
         Holder::File(db) => (db.view()?, db.metadata().gripper.clone()),
     };
     for (name, config) in [
