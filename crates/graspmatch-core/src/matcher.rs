@@ -266,17 +266,17 @@ impl<'a> Matcher<'a> {
             known_fraction,
             neighbours: Vec::new(),
         };
-        // Judged on every level: a pyramid given level by level may know coarse cells only.
-        if q.levels().iter().all(|g| g.is_all_unknown()) {
-            return Ok(fallback(Status::AllUnknown));
-        }
-        if self.config.collision_veto && self.collides(q) {
-            return Ok(Evaluation {
-                score: 0.0,
-                status: Status::Collides,
-                known_fraction,
-                neighbours: Vec::new(),
-            });
+        match self.unmatched_status(q) {
+            Some(Status::Collides) => {
+                return Ok(Evaluation {
+                    score: 0.0,
+                    status: Status::Collides,
+                    known_fraction,
+                    neighbours: Vec::new(),
+                });
+            }
+            Some(status) => return Ok(fallback(status)),
+            None => {}
         }
         let pool = match mode {
             MatchMode::Pruned => self.pruned_pool_excluding(q, excluded),
@@ -309,6 +309,20 @@ impl<'a> Matcher<'a> {
             known_fraction,
             neighbours,
         })
+    }
+
+    /// Why `q` is scored without reading the database, if it is:
+    /// [`Status::AllUnknown`] when no level knows a cell, [`Status::Collides`] when the
+    /// collision veto is on and stops it; `None` when it is matched.
+    pub fn unmatched_status(&self, q: &Pyramid) -> Option<Status> {
+        // Judged on every level: a pyramid given level by level may know coarse cells only.
+        if q.levels().iter().all(|g| g.is_all_unknown()) {
+            Some(Status::AllUnknown)
+        } else if self.config.collision_veto && self.collides(q) {
+            Some(Status::Collides)
+        } else {
+            None
+        }
     }
 
     /// True when at least `collision_veto_cells` occupied finest cells of `q` lie in a

@@ -3,8 +3,8 @@
 //! Matching reads database entries in no memory order (candidates best-first), a few KiB
 //! of each of thousands a query: with 4 KiB pages nearly every entry costs a TLB miss on
 //! top of its cache misses. Transparent huge pages (2 MiB) remove most of those: on this
-//! project's benchmark machine `bench match --preset relaxed-symmetric` ran 1.2-1.3× faster
-//! with the database in advised memory (README, "Speed"). Linux gives them to regions
+//! project's benchmark machine `bench match --preset relaxed-symmetric` ran 1.06-1.21×
+//! faster with the database in advised memory (docs/matching.md). Linux gives them to regions
 //! advised with `madvise(MADV_HUGEPAGE)` where `/sys/kernel/mm/transparent_hugepage/enabled`
 //! says `madvise` or `always`; elsewhere the advice is ignored and nothing changes.
 

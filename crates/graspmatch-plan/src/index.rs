@@ -54,23 +54,13 @@ impl PointIndex {
     /// Calls `f(i)` for every point index within `radius` of `p` (by bucket: callers test
     /// the distance themselves when it matters).
     pub fn near(&self, p: Vec3, radius: f32, mut f: impl FnMut(u32)) {
-        self.near_buckets(p, radius, |_, ids| ids.iter().for_each(|&i| f(i)));
-    }
-
-    /// Calls `f(centre, ids)` for every non-empty bucket within `radius` of `p` (the
-    /// buckets [`near`](Self::near) visits), with the bucket's centre: every point of the
-    /// bucket lies within [`bucket_reach`](Self::bucket_reach) of it, so a caller can skip
-    /// a bucket that cannot hold a point it looks for without testing its points.
-    pub fn near_buckets(&self, p: Vec3, radius: f32, mut f: impl FnMut(Vec3, &[u32])) {
         let r = (radius / self.cell).ceil() as i32;
         let (x, y, z) = Self::key(p, self.cell);
         for dx in -r..=r {
             for dy in -r..=r {
                 for dz in -r..=r {
-                    let key = (x + dx, y + dy, z + dz);
-                    if let Some(ids) = self.buckets.get(&key) {
-                        let corner = Vec3::new(key.0 as f32, key.1 as f32, key.2 as f32);
-                        f((corner + Vec3::splat(0.5)) * self.cell, ids);
+                    if let Some(ids) = self.buckets.get(&(x + dx, y + dy, z + dz)) {
+                        ids.iter().for_each(|&i| f(i));
                     }
                 }
             }
@@ -78,8 +68,10 @@ impl PointIndex {
     }
 
     /// Calls `f(centre, ids)` for every non-empty bucket that overlaps the box `[lo, hi]`
-    /// (world frame, metres), with the bucket's centre as in
-    /// [`near_buckets`](Self::near_buckets): every point inside the box is in one of them.
+    /// (world frame, metres), with the bucket's centre: every point inside the box is in
+    /// one of them, and every point of a bucket lies within
+    /// [`bucket_reach`](Self::bucket_reach) of its centre, so a caller can skip a bucket
+    /// that cannot hold a point it looks for without testing its points.
     pub fn in_box(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(Vec3, &[u32])) {
         let (a, b) = (Self::key(lo, self.cell), Self::key(hi, self.cell));
         for x in a.0..=b.0 {

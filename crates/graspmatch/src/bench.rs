@@ -214,13 +214,9 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
 
     // Only queries that are scanned: an all-unknown query, or one the collision veto stops,
     // returns before reading the database and would inflate the bandwidth figure.
-    let stops_early = |q: &Pyramid| {
-        q.levels().iter().all(|g| g.is_all_unknown())
-            || (matcher.config().collision_veto && matcher.collides(q))
-    };
     let mut eq: Vec<Pyramid> = queries
         .iter()
-        .filter(|q| !stops_early(q))
+        .filter(|q| matcher.unmatched_status(q).is_none())
         .take(args.exhaustive_queries.max(1))
         .cloned()
         .collect();
