@@ -138,6 +138,16 @@ impl Calibration {
         sigmoid(z)
     }
 
+    /// The largest probability a grasp with the features `x` can have whatever its
+    /// graspable feature score (`x.matching` is ignored): the score lies in [0, 1] (a
+    /// weighted mean of labels in [0, 1], the fallback score or 0) and the model is
+    /// monotone in it, so the larger of the two ends. What lets a planner that returns the
+    /// best few grasps leave unmatched the candidates that cannot be among them.
+    pub fn max_probability_over_matching(&self, x: &Features) -> f64 {
+        let at = |matching| self.probability(&Features { matching, ..*x });
+        at(0.0).max(at(1.0))
+    }
+
     /// Fits the model on `samples` of `(features, held)` by Newton's method on the
     /// log-likelihood with an L2 penalty of `ridge` on the weights (not the bias), which
     /// keeps the fit finite when the classes separate. Fails on fewer than 10 samples or a
@@ -350,6 +360,38 @@ mod tests {
                     prop_assert!(objective(&d, &samples, 0.1) <= best + 1e-9);
                 }
             }
+        }
+
+        /// No graspable feature score in [0, 1] gives a probability above the bound, and
+        /// one of the ends reaches it, whatever the sign of the matching weight.
+        #[test]
+        fn the_bound_over_matching_holds_every_score(
+            w in prop::collection::vec(-8.0f64..8.0, 6),
+            bias in -6.0f64..6.0,
+            x in prop::collection::vec(0.0f64..1.0, 6),
+            m in 0.0f64..=1.0,
+        ) {
+            let c = Calibration {
+                features: vec![
+                    Feature::Baseline, Feature::Matching, Feature::KnownFraction,
+                    Feature::LeverArm, Feature::ObjectHeight, Feature::ClosingUp,
+                ],
+                weights: w,
+                bias,
+                fitted_on: 0,
+            };
+            let f = Features {
+                matching: m,
+                baseline: x[0],
+                known_fraction: x[1],
+                lever_arm_m: 0.1 * x[2],
+                object_height_m: 0.1 * x[3],
+                closing_up: x[4],
+            };
+            let bound = c.max_probability_over_matching(&Features { matching: x[5], ..f });
+            prop_assert!(c.probability(&f) <= bound);
+            let ends = [0.0, 1.0].map(|matching| c.probability(&Features { matching, ..f }));
+            prop_assert!(ends.contains(&bound));
         }
     }
 

@@ -35,6 +35,7 @@ pub mod approach;
 pub mod holding;
 pub mod index;
 pub mod planner;
+pub mod ranking;
 pub mod refusal;
 pub mod scene;
 

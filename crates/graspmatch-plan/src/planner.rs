@@ -5,7 +5,7 @@
 use std::time::{Duration, Instant};
 
 use glam::Vec3;
-use graspmatch_core::{Evaluation, Gripper, MatchMode, Matcher, Pyramid};
+use graspmatch_core::{Evaluation, Gripper, Matcher, Pyramid};
 use graspmatch_geometry::Pose;
 use graspmatch_sensor::Observations;
 use rand::SeedableRng;
@@ -174,8 +174,11 @@ pub struct Plan {
     pub plane: Option<Plane>,
     /// Object clusters found (point counts, largest first).
     pub clusters: Vec<usize>,
-    /// Candidates scored.
+    /// Candidates ranked: matched, or proven by the bound of their ranking value to rank
+    /// below the grasps returned (`crate::ranking`).
     pub scored: usize,
+    /// Candidates matched against the database.
+    pub matched: usize,
     /// The objects no candidate was found on, and why.
     pub refusals: Vec<Refusal>,
     /// Where the time went.
@@ -365,38 +368,24 @@ pub fn plan(
         mut timings,
     } = candidates(obs, &spec, gripper, params)?;
     let t = Instant::now();
-    let evals = matcher.evaluate_many(&pyramids, MatchMode::Pruned)?;
     let baseline = graspmatch_core::Baseline::new(&spec, gripper);
     let base: Vec<f64> = pyramids
         .iter()
         .map(|p| baseline.score(p.finest()))
         .collect();
-    let ranked: Vec<f64> = evals
-        .iter()
-        .zip(&base)
-        .zip(&holdings)
-        .map(|((e, &b), h)| match (params.score, &params.calibration) {
-            (PlanScore::Matching, _) => e.score,
-            (PlanScore::Probability, Some(c)) => {
-                c.probability(&h.features(e.score, b, e.known_fraction))
-            }
-            _ => graspmatch_core::hybrid_score(e.score, b),
-        })
-        .collect();
+    let objects: Vec<usize> = cands.iter().map(|&(c, _)| c).collect();
+    let poses: Vec<Pose> = cands.iter().map(|&(_, p)| p).collect();
+    let (ranked, matched) = crate::ranking::match_bounded(
+        matcher, &pyramids, &objects, &base, &holdings, &poses, params,
+    )?;
     timings.matching = t.elapsed();
 
-    let mut order: Vec<usize> = (0..cands.len()).collect();
-    order.sort_by(|&a, &b| {
-        ranked[b]
-            .total_cmp(&ranked[a])
-            .then(evals[b].neighbours.len().cmp(&evals[a].neighbours.len()))
-            .then(a.cmp(&b))
-    });
     // Objects whose every candidate scores below the least score are refused: a grasp the
-    // planner itself expects to fail is no answer.
+    // planner itself expects to fail is no answer. (An object's candidates left unmatched
+    // are below it: `match_bounded` matched its others until one reached it, or all.)
     let mut best = vec![f64::NEG_INFINITY; objs.len()];
-    for (&(c, _), &r) in cands.iter().zip(&ranked) {
-        best[c] = best[c].max(r);
+    for r in &ranked {
+        best[objects[r.index]] = best[objects[r.index]].max(r.value);
     }
     for (c, &b) in best.iter().enumerate() {
         if b.is_finite() && b < params.min_score {
@@ -411,30 +400,20 @@ pub fn plan(
         }
     }
     refusals.sort_by_key(|r| r.cluster);
-    let mut kept: Vec<PlannedGrasp> = Vec::new();
-    for i in order {
-        if kept.len() >= params.top_k {
-            break;
-        }
-        if ranked[i] < params.min_score {
-            break;
-        }
-        let (c, pose) = cands[i];
-        let duplicate = kept.iter().any(|k| {
-            k.pose.translation.distance(pose.translation) < params.nms_distance_m
-                && k.pose.rotation.angle_between(pose.rotation) < params.nms_angle_rad
-        });
-        if !duplicate {
-            kept.push(PlannedGrasp {
-                pose,
-                cluster: c,
-                evaluation: evals[i].clone(),
-                baseline: base[i],
-                holding: holdings[i],
-                score: ranked[i],
-            });
-        }
-    }
+    let kept: Vec<PlannedGrasp> = crate::ranking::select(&ranked, &poses, params)
+        .into_iter()
+        .map(|at| {
+            let r = &ranked[at];
+            PlannedGrasp {
+                pose: poses[r.index],
+                cluster: objects[r.index],
+                evaluation: r.evaluation.clone(),
+                baseline: base[r.index],
+                holding: holdings[r.index],
+                score: r.value,
+            }
+        })
+        .collect();
     if kept.is_empty() {
         return Err(PlanError::NoGrasp(refusals));
     }
@@ -443,6 +422,7 @@ pub fn plan(
         plane,
         clusters: objs,
         scored: cands.len(),
+        matched: matched.matched,
         refusals,
         timings,
     })

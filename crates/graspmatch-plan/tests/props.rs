@@ -113,3 +113,91 @@ proptest! {
         prop_assert_eq!(rejected(&test, &pose), want);
     }
 }
+
+/// A small synthetic database and queries for the ranking's property test.
+fn ranking_fixture() -> &'static (graspmatch_core::GridDatabase, Vec<graspmatch_core::Pyramid>) {
+    static FIXTURE: std::sync::OnceLock<(
+        graspmatch_core::GridDatabase,
+        Vec<graspmatch_core::Pyramid>,
+    )> = std::sync::OnceLock::new();
+    FIXTURE.get_or_init(|| {
+        use graspmatch_core::synth::{database_pyramids, query_pyramids};
+        let spec = graspmatch_core::GridSpec::zhang2011();
+        let gripper = Gripper::pr2();
+        let mut db = graspmatch_core::GridDatabase::new(spec.clone());
+        for (p, label) in database_pyramids(&spec, &gripper, 400, 7) {
+            db.push(&p, label).expect("push");
+        }
+        (db, query_pyramids(&spec, &gripper, 48, 8))
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    /// Matching only the candidates whose bound can reach the returned grasps returns the
+    /// same grasps, in the same order, with the same evaluations, and refuses the same
+    /// objects with the same best scores, as matching every candidate (the plain path).
+    #[test]
+    fn matching_what_can_rank_returns_what_matching_all_does(
+        preset in 0usize..3,
+        score in 0usize..3,
+        weights in prop::collection::vec(-6.0f64..6.0, 5),
+        bias in -4.0f64..4.0,
+        top_k in 1usize..12,
+        min_score in prop_oneof![Just(0.0f64), 0.0f64..0.9],
+        cands in prop::collection::vec(
+            (0usize..3, 0.0f32..0.1, 0.0f32..1.0, 0u8..4, 0u8..4, 0u8..3), 48),
+    ) {
+        use graspmatch_core::{Baseline, Calibration, Feature, MatchConfig, Matcher};
+        use graspmatch_plan::holding::Holding;
+        use graspmatch_plan::planner::{PlanParams, PlanScore};
+        use graspmatch_plan::ranking::{match_all, match_bounded, select};
+        let (db, queries) = ranking_fixture();
+        let gripper = Gripper::pr2();
+        let config = [MatchConfig::zhang2011(), MatchConfig::relaxed(), MatchConfig::relaxed_symmetric()][preset].clone();
+        let matcher = Matcher::new(db.view(), config, &gripper).expect("matcher");
+        let params = PlanParams {
+            top_k,
+            min_score,
+            score: [PlanScore::Matching, PlanScore::Hybrid, PlanScore::Probability][score],
+            calibration: Some(Calibration {
+                features: vec![Feature::Matching, Feature::Baseline, Feature::KnownFraction,
+                    Feature::LeverArm, Feature::ClosingUp],
+                weights,
+                bias,
+                fitted_on: 0,
+            }),
+            ..PlanParams::default()
+        };
+        // Candidates on a 5 mm lattice in a few orientations, so that some are duplicates.
+        let objects: Vec<usize> = cands.iter().map(|c| c.0).collect();
+        let holdings: Vec<Holding> = cands.iter().map(|c| Holding {
+            lever_arm_m: c.1, object_height_m: 0.05, object_length_m: 0.1, closing_up: c.2,
+        }).collect();
+        let poses: Vec<graspmatch_geometry::Pose> = cands.iter().map(|c| {
+            let centre = Vec3::new(f32::from(c.3) * 0.005, f32::from(c.4) * 0.005, 0.0);
+            gripper_pose(centre, -Vec3::Z, Quat::from_rotation_z(f32::from(c.5) * 0.4) * Vec3::X)
+        }).collect();
+        let baseline = Baseline::new(db.spec(), &gripper);
+        let base: Vec<f64> = queries.iter().map(|q| baseline.score(q.finest())).collect();
+        let all = match_all(&matcher, queries, &base, &holdings, &params).expect("all");
+        let (bounded, matched) =
+            match_bounded(&matcher, queries, &objects, &base, &holdings, &poses, &params)
+                .expect("bounded");
+        prop_assert_eq!(matched.candidates, queries.len());
+        prop_assert_eq!(matched.matched, bounded.len());
+        let picks = |r: &[graspmatch_plan::ranking::Ranked]| -> Vec<(usize, f64, graspmatch_core::Evaluation)> {
+            select(r, &poses, &params).into_iter()
+                .map(|at| (r[at].index, r[at].value, r[at].evaluation.clone()))
+                .collect()
+        };
+        prop_assert_eq!(picks(&bounded), picks(&all));
+        let best = |r: &[graspmatch_plan::ranking::Ranked]| -> Vec<Option<f64>> {
+            (0..3).map(|o| {
+                let b = r.iter().filter(|x| objects[x.index] == o).map(|x| x.value).fold(f64::NEG_INFINITY, f64::max);
+                (b.is_finite() && b < min_score).then_some(b)
+            }).collect()
+        };
+        prop_assert_eq!(best(&bounded), best(&all));
+    }
+}

@@ -536,11 +536,19 @@ pub fn run_plan(args: crate::cli::BenchPlanArgs) -> anyhow::Result<()> {
         ("relaxed-symmetric", MatchConfig::relaxed_symmetric()),
     ] {
         let matcher = Matcher::new(db_view.clone(), config, &gripper)?;
-        let t = Instant::now();
-        let params = PlanParams {
-            candidates: args.candidates,
-            ..PlanParams::default()
+        // A file is planned on as `plan` would (its score, calibration and least score);
+        // the synthetic database has no calibration and ranks by the hybrid.
+        let params = match &holder {
+            Holder::File(db) => {
+                let score = graspmatch_pipeline::settings::plan_score_for_db(None, db)?;
+                graspmatch_pipeline::plan::plan_params(db, score, args.candidates, 10)?
+            }
+            Holder::Synthetic(_) => PlanParams {
+                candidates: args.candidates,
+                ..PlanParams::default()
+            },
         };
+        let t = Instant::now();
         let r = plan(&obs, &matcher, &gripper, &params)?;
         let total = t.elapsed().as_secs_f64() * 1e3;
         let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
@@ -550,6 +558,8 @@ pub fn run_plan(args: crate::cli::BenchPlanArgs) -> anyhow::Result<()> {
             "threads": rayon::current_num_threads(),
             "candidates_asked": args.candidates,
             "candidates_scored": r.scored,
+            "candidates_matched": r.matched,
+            "score": format!("{:?}", params.score).to_lowercase(),
             "returned": r.grasps.len(),
             "ms_segmentation": ms(r.timings.segmentation),
             "ms_sampling": ms(r.timings.sampling),
@@ -561,10 +571,12 @@ pub fn run_plan(args: crate::cli::BenchPlanArgs) -> anyhow::Result<()> {
             println!("{fig}");
         } else {
             println!(
-                "bench plan ({name}, {} grids, {} threads): {} candidates scored, top {} in {total:.0} ms = segmentation {:.0} + sampling {:.0} + extraction {:.0} + matching {:.0} ms",
+                "bench plan ({name}, {} grids, {} threads): {} candidates ranked by {:?} ({} matched), top {} in {total:.0} ms = segmentation {:.0} + sampling {:.0} + extraction {:.0} + matching {:.0} ms",
                 db_view.len(),
                 rayon::current_num_threads(),
                 r.scored,
+                params.score,
+                r.matched,
                 r.grasps.len(),
                 ms(r.timings.segmentation),
                 ms(r.timings.sampling),

@@ -94,9 +94,10 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
     }
     let t = result.timings;
     eprintln!(
-        "graspmatch plan: {} objects, {} candidates scored; segmentation {:.0} ms, sampling {:.0} ms, extraction {:.0} ms, matching {:.0} ms",
+        "graspmatch plan: {} objects, {} candidates ranked ({} matched, the others proven below the grasps returned); segmentation {:.0} ms, sampling {:.0} ms, extraction {:.0} ms, matching {:.0} ms",
         result.clusters.len(),
         result.scored,
+        result.matched,
         t.segmentation.as_secs_f64() * 1e3,
         t.sampling.as_secs_f64() * 1e3,
         t.extraction.as_secs_f64() * 1e3,
