@@ -46,6 +46,14 @@ pub struct PlanBenchParams {
     pub noise: NoiseModel,
     /// Seed of the scenes and trials.
     pub seed: u64,
+    /// Antipodal grasps of the true mesh tried in physics, at most, to tell whether a
+    /// single object can be held at all in its resting pose (0: not asked).
+    #[serde(default = "default_holdable_tries")]
+    pub holdable_tries: usize,
+}
+
+fn default_holdable_tries() -> usize {
+    48
 }
 
 impl Default for PlanBenchParams {
@@ -57,6 +65,7 @@ impl Default for PlanBenchParams {
             top: 5,
             noise: NoiseModel::kinect(),
             seed: 1,
+            holdable_tries: default_holdable_tries(),
         }
     }
 }
@@ -95,6 +104,13 @@ pub struct SceneResult {
     pub refusal: Option<String>,
     /// Candidates scored.
     pub scored: usize,
+    /// For a single object: whether a grasp is known that holds it, one of the planner's
+    /// executed ones or one of up to `holdable_tries` antipodal grasps of its true mesh free
+    /// of it and of the table, in the nominal trial (`None`: not asked, or clutter). What
+    /// tells an object the gripper cannot hold (as far as these grasps show) from a
+    /// planner's miss.
+    #[serde(default)]
+    pub holdable: Option<bool>,
     /// The grasps executed, best first.
     pub grasps: Vec<ExecutedGrasp>,
     /// Wall time of `plan`, seconds.
@@ -180,6 +196,60 @@ fn place(
         samples,
         narrowest_m: extent.x.min(extent.y).min(extent.z),
     }))
+}
+
+/// Whether `placed` (alone on the table of `sim`) can be held: antipodal grasps of its
+/// true mesh, free of it and the table, are tried in physics, four at a time, until one
+/// holds in its nominal trial or `tries` have failed. Draws that find no antipodal pair
+/// or a colliding gripper are not counted; 50 draws per try at most.
+fn holdable(
+    placed: &Placed,
+    sim: &SimScene,
+    gripper: &Gripper,
+    physics: &PhysicsParams,
+    tries: usize,
+    seed: u64,
+) -> bool {
+    use graspmatch_geometry::sampling::{SamplingParams, antipodal};
+    let areas = placed.mesh.area_table();
+    let sampling = SamplingParams {
+        free_approach_share: 1.0,
+        ..SamplingParams::default()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x401D);
+    let mut poses = Vec::with_capacity(tries);
+    for _ in 0..50 * tries {
+        if poses.len() >= tries {
+            break;
+        }
+        if let Some(pose) = antipodal(
+            &placed.mesh,
+            &areas,
+            sim.scene(),
+            gripper,
+            &sampling,
+            &mut rng,
+        ) && !sim.scene().gripper_collides(gripper, &pose)
+        {
+            poses.push(pose);
+        }
+    }
+    poses.chunks(4).enumerate().any(|(c, batch)| {
+        batch.par_iter().enumerate().any(|(i, pose)| {
+            let trial = graspmatch_physics::TrialParams {
+                trials: 1,
+                ..physics.trial.clone()
+            };
+            let label = label_grasp(
+                &placed.physical,
+                gripper,
+                pose,
+                &trial,
+                seed.wrapping_mul(37).wrapping_add((4 * c + i) as u64),
+            );
+            label.results.first().is_some_and(|r| r.outcome.held())
+        })
+    })
 }
 
 /// The object whose surface samples fill the closing region of `pose` most, if any does.
@@ -320,7 +390,7 @@ pub fn plan_benchmark(
             }
             Err(PlanError::Core(e)) => return Err(e.into()),
         };
-        let grasps = planned
+        let grasps: Vec<ExecutedGrasp> = planned
             .par_iter()
             .enumerate()
             .map(|(rank, g)| {
@@ -351,6 +421,18 @@ pub fn plan_benchmark(
                 }
             })
             .collect();
+        // Held by one of the planner's own grasps, or else by one of the antipodal ones.
+        let holdable = (!clutter && params.holdable_tries > 0).then(|| {
+            grasps.iter().any(|g| g.held)
+                || holdable(
+                    &placed[0],
+                    &sim,
+                    &gripper,
+                    physics,
+                    params.holdable_tries,
+                    scene_seed,
+                )
+        });
         scenes.push(SceneResult {
             objects: placed.iter().map(|p| p.name.clone()).collect(),
             family,
@@ -358,6 +440,7 @@ pub fn plan_benchmark(
             fits,
             refusal,
             scored,
+            holdable,
             grasps,
             seconds,
         });
@@ -392,6 +475,13 @@ pub struct PlanSummary {
     pub executed: usize,
     /// Mean wall time of `plan`, seconds.
     pub mean_seconds: f64,
+    /// Scenes whose object can be held ([`SceneResult::holdable`]), of those asked.
+    pub holdable: usize,
+    /// Share of the holdable scenes whose first grasp held.
+    pub top1_holdable: f64,
+    /// Scenes asked whose object cannot be held, and of them those `plan` returned no
+    /// grasp for (the right answer).
+    pub unholdable: [usize; 2],
 }
 
 /// The figures of `scenes` under `name`.
@@ -399,6 +489,11 @@ pub fn summarise_plans(name: &str, scenes: &[&SceneResult]) -> PlanSummary {
     let n = scenes.len().max(1) as f64;
     let share =
         |f: &dyn Fn(&SceneResult) -> bool| scenes.iter().filter(|s| f(s)).count() as f64 / n;
+    let holdable: Vec<&&SceneResult> = scenes.iter().filter(|s| s.holdable == Some(true)).collect();
+    let unholdable: Vec<&&SceneResult> = scenes
+        .iter()
+        .filter(|s| s.holdable == Some(false))
+        .collect();
     PlanSummary {
         name: name.to_string(),
         scenes: scenes.len(),
@@ -416,6 +511,13 @@ pub fn summarise_plans(name: &str, scenes: &[&SceneResult]) -> PlanSummary {
             .count(),
         executed: scenes.iter().map(|s| s.grasps.len()).sum(),
         mean_seconds: scenes.iter().map(|s| s.seconds).sum::<f64>() / n,
+        holdable: holdable.len(),
+        top1_holdable: holdable.iter().filter(|s| s.success_within(1)).count() as f64
+            / holdable.len().max(1) as f64,
+        unholdable: [
+            unholdable.len(),
+            unholdable.iter().filter(|s| s.grasps.is_empty()).count(),
+        ],
     }
 }
 
@@ -450,14 +552,14 @@ pub fn plan_markdown(outcome: &PlanOutcome) -> String {
         outcome.plan.candidates, outcome.plan.score, outcome.params.top
     ));
     md.push_str(
-        "| scenes | n | top-1 held | top-5 held | no grasp | no grasp, fits | colliding | s per scene |\n|---|---|---|---|---|---|---|---|\n",
+        "| scenes | n | top-1 held | top-5 held | no grasp | no grasp, fits | colliding | s per scene | holdable | top-1 held, holdable | unholdable: refused |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for s in plan_summaries(outcome) {
         if s.scenes == 0 {
             continue;
         }
         md.push_str(&format!(
-            "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {}/{} | {:.2} |\n",
+            "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {}/{} | {:.2} | {} | {} | {} |\n",
             s.name,
             s.scenes,
             s.top1,
@@ -466,7 +568,18 @@ pub fn plan_markdown(outcome: &PlanOutcome) -> String {
             s.empty_fitting,
             s.colliding,
             s.executed,
-            s.mean_seconds
+            s.mean_seconds,
+            s.holdable,
+            if s.holdable > 0 {
+                format!("{:.3}", s.top1_holdable)
+            } else {
+                "-".into()
+            },
+            if s.unholdable[0] > 0 {
+                format!("{}/{}", s.unholdable[1], s.unholdable[0])
+            } else {
+                "-".into()
+            },
         ));
     }
     let refused: Vec<&SceneResult> = outcome
@@ -474,6 +587,32 @@ pub fn plan_markdown(outcome: &PlanOutcome) -> String {
         .iter()
         .filter(|s| s.refusal.is_some())
         .collect();
+    md.push_str(&format!(
+        "\n*Holdable*: a single object one of whose executed grasps held, or one of up to {} \
+         antipodal grasps of its true mesh (free of it and the table) in the nominal trial; \
+         *unholdable: refused*: of the others, those `plan` returned no grasp for.\n",
+        outcome.params.holdable_tries
+    ));
+    let unholdable: Vec<&SceneResult> = outcome
+        .scenes
+        .iter()
+        .filter(|s| s.holdable == Some(false))
+        .collect();
+    if !unholdable.is_empty() {
+        md.push_str("\nObjects no known grasp held:\n\n");
+        for s in unholdable {
+            md.push_str(&format!(
+                "- {} ({}): {}\n",
+                s.objects.join(", "),
+                s.family,
+                if s.grasps.is_empty() {
+                    "refused"
+                } else {
+                    "grasps returned"
+                }
+            ));
+        }
+    }
     if !refused.is_empty() {
         md.push_str("\nScenes without a grasp:\n\n");
         for s in refused {

@@ -552,6 +552,33 @@ pub fn run_plan(args: crate::cli::BenchPlanArgs) -> anyhow::Result<()> {
         let r = plan(&obs, &matcher, &gripper, &params)?;
         let total = t.elapsed().as_secs_f64() * 1e3;
         let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+        // The reference: the same candidates, every one matched (what `plan` did before it
+        // bounded the ranking); its first grasps are checked to be the same.
+        let c = graspmatch_plan::candidates(&obs, db_view.spec(), &gripper, &params)?;
+        let baseline = graspmatch_core::Baseline::new(db_view.spec(), &gripper);
+        let base: Vec<f64> = c
+            .pyramids
+            .iter()
+            .map(|p| baseline.score(p.finest()))
+            .collect();
+        let tr = Instant::now();
+        let all = graspmatch_plan::ranking::match_all(
+            &matcher,
+            &c.pyramids,
+            &base,
+            &c.holdings,
+            &params,
+        )?;
+        let ms_all = tr.elapsed().as_secs_f64() * 1e3;
+        let poses: Vec<graspmatch_geometry::Pose> = c.grasps.iter().map(|g| g.1).collect();
+        let same = graspmatch_plan::ranking::select(&all, &poses, &params)
+            .iter()
+            .map(|&at| poses[all[at].index])
+            .eq(r.grasps.iter().map(|g| g.pose));
+        anyhow::ensure!(
+            same,
+            "bench plan: matching every candidate returned other grasps"
+        );
         let fig = serde_json::json!({
             "parameters": name,
             "db_grids": db_view.len(),
@@ -565,13 +592,14 @@ pub fn run_plan(args: crate::cli::BenchPlanArgs) -> anyhow::Result<()> {
             "ms_sampling": ms(r.timings.sampling),
             "ms_extraction": ms(r.timings.extraction),
             "ms_matching": ms(r.timings.matching),
+            "ms_matching_every_candidate": ms_all,
             "ms_total": total,
         });
         if args.json {
             println!("{fig}");
         } else {
             println!(
-                "bench plan ({name}, {} grids, {} threads): {} candidates ranked by {:?} ({} matched), top {} in {total:.0} ms = segmentation {:.0} + sampling {:.0} + extraction {:.0} + matching {:.0} ms",
+                "bench plan ({name}, {} grids, {} threads): {} candidates ranked by {:?} ({} matched), top {} in {total:.0} ms = segmentation {:.0} + sampling {:.0} + extraction {:.0} + matching {:.0} ms (matching every candidate: {ms_all:.0} ms, {:.1}x)",
                 db_view.len(),
                 rayon::current_num_threads(),
                 r.scored,
@@ -581,7 +609,8 @@ pub fn run_plan(args: crate::cli::BenchPlanArgs) -> anyhow::Result<()> {
                 ms(r.timings.segmentation),
                 ms(r.timings.sampling),
                 ms(r.timings.extraction),
-                ms(r.timings.matching)
+                ms(r.timings.matching),
+                ms_all / ms(r.timings.matching).max(1e-9)
             );
         }
     }

@@ -642,6 +642,10 @@ pub struct PlanExperimentArgs {
     /// Clutter scenes (3-6 test objects each, near or touching).
     #[arg(long, default_value_t = 10)]
     pub clutter: usize,
+    /// Antipodal grasps of each single object's true mesh tried in physics, at most, to
+    /// tell objects the gripper cannot hold at all from the planner's misses (0: not asked)
+    #[arg(long, default_value_t = 48)]
+    pub holdable_tries: usize,
     /// Grasps executed per scene, best first.
     #[arg(long, default_value_t = 5)]
     pub top: usize,

@@ -171,6 +171,7 @@ pub fn run(cmd: ExperimentCommand) -> anyhow::Result<()> {
                     bench: graspmatch_eval::planning::PlanBenchParams {
                         views: a.views,
                         clutter_scenes: a.clutter,
+                        holdable_tries: a.holdable_tries,
                         top: a.top,
                         noise: a.noise.model(),
                         seed: a.seed,

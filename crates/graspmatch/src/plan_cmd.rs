@@ -93,11 +93,17 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
         scene_png(&obs, &result.grasps, &gripper, png)?;
     }
     let t = result.timings;
+    let matched = if result.matched < result.scored {
+        format!(
+            "{} candidates ranked, {} of them matched (the others' bounds are below the grasps returned)",
+            result.scored, result.matched
+        )
+    } else {
+        format!("{} candidates matched", result.matched)
+    };
     eprintln!(
-        "graspmatch plan: {} objects, {} candidates ranked ({} matched, the others proven below the grasps returned); segmentation {:.0} ms, sampling {:.0} ms, extraction {:.0} ms, matching {:.0} ms",
+        "graspmatch plan: {} objects, {matched}; segmentation {:.0} ms, sampling {:.0} ms, extraction {:.0} ms, matching {:.0} ms",
         result.clusters.len(),
-        result.scored,
-        result.matched,
         t.segmentation.as_secs_f64() * 1e3,
         t.sampling.as_secs_f64() * 1e3,
         t.extraction.as_secs_f64() * 1e3,

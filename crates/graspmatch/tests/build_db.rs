@@ -810,6 +810,8 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
         "60",
         "--trials",
         "1",
+        "--holdable-tries",
+        "8",
         "--out-dir",
         s(&out),
     ]);
@@ -827,10 +829,17 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
         for g in grasps {
             assert!(g["held"].is_boolean() && g["collides"].is_boolean());
         }
+        // Whether the object can be held is asked of single objects only, and a grasp of
+        // the planner's that held says yes.
+        let clutter = sc["clutter"] == serde_json::json!(true);
+        assert_eq!(sc["holdable"].is_boolean(), !clutter, "{sc}");
+        if grasps.iter().any(|g| g["held"] == serde_json::json!(true)) && !clutter {
+            assert_eq!(sc["holdable"], serde_json::json!(true), "{sc}");
+        }
     }
     let md = std::fs::read_to_string(out.join("plan.md")).expect("md");
     assert!(
-        md.contains("| single objects |") && md.contains("| clutter |"),
+        md.contains("| single objects |") && md.contains("| clutter |") && md.contains("holdable"),
         "{md}"
     );
     assert!(out.join("plan-topk.png").exists());
