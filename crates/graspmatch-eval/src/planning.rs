@@ -234,12 +234,12 @@ fn holdable(
             poses.push(pose);
         }
     }
+    let trial = graspmatch_physics::TrialParams {
+        trials: 1,
+        ..physics.trial.clone()
+    };
     poses.chunks(4).enumerate().any(|(c, batch)| {
         batch.par_iter().enumerate().any(|(i, pose)| {
-            let trial = graspmatch_physics::TrialParams {
-                trials: 1,
-                ..physics.trial.clone()
-            };
             let label = label_grasp(
                 &placed.physical,
                 gripper,

@@ -375,7 +375,7 @@ pub fn plan(
         .collect();
     let objects: Vec<usize> = cands.iter().map(|&(c, _)| c).collect();
     let poses: Vec<Pose> = cands.iter().map(|&(_, p)| p).collect();
-    let (ranked, matched) = crate::ranking::match_bounded(
+    let ranked = crate::ranking::match_bounded(
         matcher, &pyramids, &objects, &base, &holdings, &poses, params,
     )?;
     timings.matching = t.elapsed();
@@ -422,7 +422,7 @@ pub fn plan(
         plane,
         clusters: objs,
         scored: cands.len(),
-        matched: matched.matched,
+        matched: ranked.len(),
         refusals,
         timings,
     })

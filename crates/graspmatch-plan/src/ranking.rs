@@ -63,20 +63,12 @@ pub fn rank_bound(params: &PlanParams, baseline: f64, known: f64, h: &Holding) -
     }
 }
 
-/// How many candidates [`match_bounded`] matched, of how many.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct Matched {
-    /// Candidates matched.
-    pub matched: usize,
-    /// Candidates ranked (matched or proven below the returned grasps).
-    pub candidates: usize,
-}
-
 /// Matches the candidates whose ranking could place them among the grasps [`select`]
 /// returns, or that decide whether their object is refused (an object is refused when its
 /// best candidate scores below `params.min_score`; its candidates are matched until one
 /// reaches it, or all are), and returns them best first (ties: more neighbours, then the
-/// lower index). `objects[i]` is candidate `i`'s object, `base[i]` its baseline score.
+/// lower index); the candidates matched are exactly those returned. `objects[i]` is
+/// candidate `i`'s object, `base[i]` its baseline score.
 pub fn match_bounded(
     matcher: &Matcher<'_>,
     pyramids: &[Pyramid],
@@ -85,7 +77,7 @@ pub fn match_bounded(
     holdings: &[Holding],
     poses: &[Pose],
     params: &PlanParams,
-) -> Result<(Vec<Ranked>, Matched), CoreError> {
+) -> Result<Vec<Ranked>, CoreError> {
     let n = pyramids.len();
     let known: Vec<f64> = pyramids
         .iter()
@@ -161,14 +153,7 @@ pub fn match_bounded(
                 .any(|r| objects[r.index] == o && r.value >= params.min_score);
         }
     }
-    let matched = ranked.len();
-    Ok((
-        ranked,
-        Matched {
-            matched,
-            candidates: n,
-        },
-    ))
+    Ok(ranked)
 }
 
 /// Matches every candidate and returns them best first, in [`match_bounded`]'s order: the

@@ -181,11 +181,10 @@ proptest! {
         let baseline = Baseline::new(db.spec(), &gripper);
         let base: Vec<f64> = queries.iter().map(|q| baseline.score(q.finest())).collect();
         let all = match_all(&matcher, queries, &base, &holdings, &params).expect("all");
-        let (bounded, matched) =
+        let bounded =
             match_bounded(&matcher, queries, &objects, &base, &holdings, &poses, &params)
                 .expect("bounded");
-        prop_assert_eq!(matched.candidates, queries.len());
-        prop_assert_eq!(matched.matched, bounded.len());
+        prop_assert!(bounded.len() <= queries.len());
         let picks = |r: &[graspmatch_plan::ranking::Ranked]| -> Vec<(usize, f64, graspmatch_core::Evaluation)> {
             select(r, &poses, &params).into_iter()
                 .map(|at| (r[at].index, r[at].value, r[at].evaluation.clone()))
