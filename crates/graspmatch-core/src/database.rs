@@ -10,6 +10,7 @@
 use crate::distance::{Encoding, EntryWords};
 use crate::error::CoreError;
 use crate::grid::{TriGrid, fill_bits, words_for};
+use crate::index::CoarseIndex;
 use crate::pyramid::Pyramid;
 use crate::spec::GridSpec;
 
@@ -20,6 +21,7 @@ pub struct DatabaseView<'a> {
     encoding: Encoding,
     levels: Vec<&'a [u64]>,
     labels: &'a [f32],
+    index: Option<&'a CoarseIndex>,
 }
 
 impl<'a> DatabaseView<'a> {
@@ -69,7 +71,28 @@ impl<'a> DatabaseView<'a> {
             encoding,
             levels,
             labels,
+            index: None,
         })
+    }
+
+    /// The view with `index`, which matchers of it use for their first pruning step (same
+    /// results, less work: [`CoarseIndex`]). Fails when the index was made from other grids
+    /// (checked grid by grid at the indexed level).
+    pub fn with_index(mut self, index: &'a CoarseIndex) -> Result<Self, CoreError> {
+        if !index.fits(&self) {
+            return Err(CoreError::ShapeMismatch(format!(
+                "the index of {} entries was made from another database than this one of {}",
+                index.len(),
+                self.len()
+            )));
+        }
+        self.index = Some(index);
+        Ok(self)
+    }
+
+    /// The index of the coarsest level, if the view has one.
+    pub fn index(&self) -> Option<&'a CoarseIndex> {
+        self.index
     }
 
     /// How the grids are stored.
@@ -278,6 +301,7 @@ impl GridDatabase {
                 .map(|(level, w)| &w[..n * self.encoding.words_per_grid(self.spec.levels()[level])])
                 .collect(),
             labels: &self.labels[..n],
+            index: None,
         }
     }
 
@@ -358,6 +382,7 @@ impl GridDatabase {
             encoding: self.encoding,
             levels: self.levels.iter().map(Vec::as_slice).collect(),
             labels: &self.labels,
+            index: None,
         }
     }
 }

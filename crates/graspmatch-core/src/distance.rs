@@ -58,6 +58,10 @@ impl LevelCost {
 /// Most words between two checks of the early-exit bound (4096 cells).
 const CHUNK: usize = 64;
 
+/// The shortest run of words outside a mask that [`WordMask`] counts apart (shorter gaps
+/// between masked words are counted as masked).
+const MIN_PLAIN: usize = 8;
+
 /// A cell mask (one bit per cell, same indexing as [`crate::TriGrid`]) prepared for the
 /// kernels: the words are split into runs that touch the mask and runs that do not, so
 /// that the masked population count is only paid where the mask has bits. The gripper
@@ -79,9 +83,26 @@ struct Segment {
 impl WordMask {
     /// A mask from its bits.
     pub fn new(bits: Vec<u64>) -> Self {
+        // Words the mask touches; a gap of fewer than `MIN_PLAIN` untouched words between
+        // touched ones is counted as masked too (its mask words are zero, so the counts are
+        // the same): a run of a few words costs more in loop overhead and in the bound check
+        // after it than its second population count saves.
+        let mut masked: Vec<bool> = bits.iter().map(|&w| w != 0).collect();
+        let mut i = 0;
+        while i < masked.len() {
+            if masked[i] {
+                i += 1;
+                continue;
+            }
+            let gap = masked[i..].iter().take_while(|m| !**m).count();
+            let inner = i > 0 && i + gap < masked.len();
+            if inner && gap < MIN_PLAIN {
+                masked[i..i + gap].fill(true);
+            }
+            i += gap;
+        }
         let mut segments: Vec<Segment> = Vec::new();
-        for (i, &w) in bits.iter().enumerate() {
-            let masked = w != 0;
+        for (i, &masked) in masked.iter().enumerate() {
             match segments.last_mut() {
                 Some(s) if s.masked == masked && s.end - s.start < CHUNK => s.end = i + 1,
                 _ => segments.push(Segment {
@@ -249,6 +270,39 @@ impl Kernel {
         }
     }
 
+    /// [`totals_each`](Self::totals_each) for several queries of one shape at once (a
+    /// query's symmetric copies): `out` holds query 0's totals for every entry, then query
+    /// 1's, and so on. One call for all of them, for callers that count a few entries at a
+    /// time (the coarse index's nodes and leaves), where a call per query would cost more
+    /// than the counting.
+    ///
+    /// # Panics
+    /// As [`totals_each`](Self::totals_each), for any query.
+    pub fn totals_each_many(&self, qs: &[&[u64]], entries: EntryWords<'_>, out: &mut Vec<u32>) {
+        out.clear();
+        let Some(first) = qs.first() else {
+            return;
+        };
+        let stride = grid_stride(first, entries);
+        for q in qs {
+            assert_eq!(q.len(), first.len(), "queries of one call have one shape");
+        }
+        out.reserve(qs.len() * (entries.words.len() / stride));
+        let perfect = entries.encoding == Encoding::Perfect;
+        let e = entries.words;
+        match (self.0, perfect) {
+            (Isa::Portable, false) => totals_many_impl::<false>(qs, e, out),
+            (Isa::Portable, true) => totals_many_impl::<true>(qs, e, out),
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Isa::Avx2` is only constructed by `detect` after checking that the
+            // CPU supports AVX2 and POPCNT.
+            (Isa::Avx2, false) => unsafe { totals_many_avx2::<false>(qs, e, out) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            (Isa::Avx2, true) => unsafe { totals_many_avx2::<true>(qs, e, out) },
+        }
+    }
+
     /// Mismatch totals (no mask, every cell counted once) between the query words `q` and
     /// each entry of `entries`, consecutive blocks of `q.len()` words (one level of a
     /// level-major database), written to `out` (one total per entry, replacing its content).
@@ -353,6 +407,19 @@ fn grid_stride(q: &[u64], entries: EntryWords<'_>) -> usize {
         "entries are not whole blocks"
     );
     stride
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,popcnt")]
+fn totals_many_avx2<const PERFECT: bool>(qs: &[&[u64]], entries: &[u64], out: &mut Vec<u32>) {
+    totals_many_impl::<PERFECT>(qs, entries, out)
+}
+
+#[inline(always)]
+fn totals_many_impl<const PERFECT: bool>(qs: &[&[u64]], entries: &[u64], out: &mut Vec<u32>) {
+    for q in qs {
+        totals_impl::<PERFECT>(q, entries, out);
+    }
 }
 
 #[cfg(target_arch = "x86_64")]

@@ -46,6 +46,7 @@ pub mod distance;
 pub mod error;
 pub mod grid;
 pub mod gripper;
+pub mod index;
 pub mod matcher;
 pub mod pyramid;
 pub mod reference;
@@ -65,6 +66,7 @@ pub use distance::{Encoding, EntryWords, Kernel, LevelCost, MismatchCounts, Word
 pub use error::CoreError;
 pub use grid::{TriGrid, words_for};
 pub use gripper::{Aabb, Gripper, GripperBoxes, GripperMask};
+pub use index::CoarseIndex;
 pub use matcher::{Evaluation, MatchMode, Matcher, Neighbour, Status};
 pub use pyramid::Pyramid;
 pub use score::NeighbourWeight;

@@ -449,19 +449,6 @@ impl<'a> Matcher<'a> {
             return None;
         }
         let keep = self.keep_at(level, qs.len());
-        let n = self.db.len();
-        let copies = qs.len();
-        let level_words = self.db.level_words(level);
-        // Totals of every pair, entry-major (entry * copies + copy).
-        let mut totals = vec![0u32; n * copies];
-        let mut one = Vec::with_capacity(n);
-        for (copy, q) in qs.iter().enumerate() {
-            self.kernel
-                .totals_each(q.level(level).words(), level_words, &mut one);
-            for (slot, &t) in totals.iter_mut().skip(copy).step_by(copies).zip(&one) {
-                *slot = t;
-            }
-        }
         let max_count = self.db.spec().levels()[level].pow(3);
         // Whether a count is within the level's limit: the same arithmetic as
         // `prune_level` with a running distance of 0, once per possible count.
@@ -475,6 +462,45 @@ impl<'a> Matcher<'a> {
                 }
             })
             .collect();
+        // With an index, only the entries whose bound can reach the kept counts are counted;
+        // it needs the admitted counts to be those up to a largest (they are: the limit bounds
+        // a quantity that grows with the count), else the full count below decides.
+        let leading = admitted.iter().take_while(|&&a| a).count();
+        if let Some(index) = self.db.index()
+            && admitted[leading..].iter().all(|&a| !a)
+        {
+            let Some(largest) = leading.checked_sub(1) else {
+                return Some(Vec::new());
+            };
+            let words: Vec<&[u64]> = qs.iter().map(|q| q.level(level).words()).collect();
+            let mut kept = index.select(self.kernel, &words, keep, largest as u32, excluded);
+            if level == 0 {
+                // The only level: its order is the pool's, (count, entry, copy) as below.
+                kept.sort_unstable();
+            }
+            return Some(
+                kept.into_iter()
+                    .map(|(t, entry, copy)| Candidate {
+                        entry,
+                        copy,
+                        running: 0.0 + w * t as f64,
+                    })
+                    .collect(),
+            );
+        }
+        let n = self.db.len();
+        let copies = qs.len();
+        let level_words = self.db.level_words(level);
+        // Totals of every pair, entry-major (entry * copies + copy).
+        let mut totals = vec![0u32; n * copies];
+        let mut one = Vec::with_capacity(n);
+        for (copy, q) in qs.iter().enumerate() {
+            self.kernel
+                .totals_each(q.level(level).words(), level_words, &mut one);
+            for (slot, &t) in totals.iter_mut().skip(copy).step_by(copies).zip(&one) {
+                *slot = t;
+            }
+        }
         // The pairs outside `excluded`, in (entry, copy) order: two runs of `totals`.
         let cut = |i: u32| (i as usize).min(n) * copies;
         let resume = cut(excluded.end.max(excluded.start));

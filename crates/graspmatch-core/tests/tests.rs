@@ -4,6 +4,7 @@ mod core {
     mod config;
     mod formulas;
     mod grid;
+    mod index;
     mod matcher;
     mod properties;
     mod pyramid;

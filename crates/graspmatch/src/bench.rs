@@ -35,6 +35,32 @@ struct MatchFigures {
     bytes_per_entry: f64,
     matched_fraction: f64,
     mean_neighbours: f64,
+    index: IndexFigures,
+}
+
+/// The coarse index's figures in `bench match --json` (`graspmatch_core::CoarseIndex`).
+#[derive(Debug, Serialize)]
+struct IndexFigures {
+    /// Pruned matching with the index, all threads.
+    queries_per_s: f64,
+    /// The same on one thread.
+    single_thread_queries_per_s: f64,
+    /// `queries_per_s` over the unindexed figure of the same run.
+    speedup_vs_scan: f64,
+    /// Every query's evaluation equal to the unindexed one's (checked; the index is exact).
+    same_results: bool,
+    /// Share of the exhaustive scan's nearest neighbours that indexed matching finds, over
+    /// the exhaustive queries (the pruned matcher's own recall: the index changes none).
+    recall_vs_exhaustive: f64,
+    /// Share of the database's entries the first pruning step counted, on average (1 for
+    /// the scan without the index).
+    counted_share: f64,
+    /// Bytes the index holds in memory.
+    index_bytes: usize,
+    /// The same per database entry.
+    index_bytes_per_entry: f64,
+    /// Time to build it, ms.
+    build_ms: f64,
 }
 
 fn pool(threads: usize) -> anyhow::Result<rayon::ThreadPool> {
@@ -201,15 +227,40 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
     let all = pool(threads)?;
     let qs = &queries[..args.queries];
 
+    // The same queries through the coarse index too (the same evaluations, less reading):
+    // the two alternate, twice, and each keeps its best run, so that a slow spell of this
+    // shared machine does not decide the ratio.
     let t = Instant::now();
-    let single = one.install(|| matcher.evaluate_many(qs, MatchMode::Pruned))?;
-    let single_qps = qs.len() as f64 / t.elapsed().as_secs_f64();
-
-    let t = Instant::now();
-    let parallel = all.install(|| matcher.evaluate_many(qs, MatchMode::Pruned))?;
-    let qps = qs.len() as f64 / t.elapsed().as_secs_f64();
+    let index = graspmatch_core::CoarseIndex::build(&view);
+    let build_ms = t.elapsed().as_secs_f64() * 1e3;
+    let indexed = Matcher::new(view.clone().with_index(&index)?, config.clone(), &gripper)?;
+    let timed = |pool: &rayon::ThreadPool, m: &Matcher| -> anyhow::Result<(Vec<_>, f64)> {
+        let t = Instant::now();
+        let r = pool.install(|| m.evaluate_many(qs, MatchMode::Pruned))?;
+        Ok((r, qs.len() as f64 / t.elapsed().as_secs_f64()))
+    };
+    let (single, mut single_qps) = timed(&one, &matcher)?;
+    let (indexed_single, mut indexed_single_qps) = timed(&one, &indexed)?;
+    let (parallel, mut qps) = timed(&all, &matcher)?;
+    let (indexed_parallel, mut indexed_qps) = timed(&all, &indexed)?;
+    for (pool, m, best, want) in [
+        (&one, &matcher, &mut single_qps, &single),
+        (&one, &indexed, &mut indexed_single_qps, &single),
+        (&all, &matcher, &mut qps, &single),
+        (&all, &indexed, &mut indexed_qps, &single),
+    ] {
+        let (r, q) = timed(pool, m)?;
+        if &r != want {
+            bail!("internal error: a second run gave other results");
+        }
+        *best = best.max(q);
+    }
     if single != parallel {
         bail!("internal error: results differ between 1 and {threads} threads");
+    }
+    let counted_share = index.take_counted_share().unwrap_or(0.0);
+    if indexed_single != single || indexed_parallel != single {
+        bail!("internal error: matching with the index gave other results");
     }
 
     // Only queries that are scanned: an all-unknown query, or one the collision veto stops,
@@ -224,8 +275,18 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
         eq = queries[..1].to_vec();
     }
     let t = Instant::now();
-    all.install(|| matcher.evaluate_many(&eq, MatchMode::Exhaustive))?;
+    let exhaustive = all.install(|| matcher.evaluate_many(&eq, MatchMode::Exhaustive))?;
     let ex_s = t.elapsed().as_secs_f64();
+    let found = all.install(|| indexed.evaluate_many(&eq, MatchMode::Pruned))?;
+    let (mut hit, mut want) = (0usize, 0usize);
+    for (x, p) in exhaustive.iter().zip(&found) {
+        want += x.neighbours.len();
+        hit += x
+            .neighbours
+            .iter()
+            .filter(|n| p.neighbours.iter().any(|m| m.entry == n.entry))
+            .count();
+    }
     let grid_bytes = view.grid_bytes_per_entry() as f64;
     let exhaustive_qps = eq.len() as f64 / ex_s;
     let exhaustive_bps = exhaustive_qps * grid_bytes * db_len as f64;
@@ -276,6 +337,21 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
         bytes_per_entry: grid_bytes + 4.0,
         matched_fraction: matched as f64 / qs.len() as f64,
         mean_neighbours: neighbours as f64 / qs.len() as f64,
+        index: IndexFigures {
+            queries_per_s: indexed_qps,
+            single_thread_queries_per_s: indexed_single_qps,
+            speedup_vs_scan: indexed_qps / qps,
+            same_results: true,
+            recall_vs_exhaustive: if want == 0 {
+                1.0
+            } else {
+                hit as f64 / want as f64
+            },
+            counted_share,
+            index_bytes: index.bytes(),
+            index_bytes_per_entry: index.bytes() as f64 / db_len.max(1) as f64,
+            build_ms,
+        },
     };
     if args.json {
         println!("{}", serde_json::to_string(&figures)?);
@@ -305,6 +381,22 @@ fn print_table(f: &MatchFigures, good: usize, setting: &str) {
     println!(
         "  pruned, {} threads    {:>10.1} queries/s",
         f.threads, f.queries_per_s
+    );
+    let ix = &f.index;
+    println!(
+        "  indexed, 1 thread    {:>10.1} queries/s",
+        ix.single_thread_queries_per_s
+    );
+    println!(
+        "  indexed, {} threads   {:>10.1} queries/s  ({:.2}x the scan; same results; recall vs exhaustive {:.3})",
+        f.threads, ix.queries_per_s, ix.speedup_vs_scan, ix.recall_vs_exhaustive
+    );
+    println!(
+        "  index                {:.1} MB = {:.0} bytes/entry, built in {:.0} ms; the first pruning step counts {:.1}% of the entries",
+        ix.index_bytes as f64 / 1e6,
+        ix.index_bytes_per_entry,
+        ix.build_ms,
+        100.0 * ix.counted_share
     );
     println!(
         "  reference, 1 thread  {:>10.2} queries/s  (fast path {:.0}x faster)",
