@@ -90,6 +90,12 @@ impl<'a> DatabaseView<'a> {
         Ok(self)
     }
 
+    /// The view without its index (to measure what the index saves).
+    pub fn without_index(mut self) -> Self {
+        self.index = None;
+        self
+    }
+
     /// The index of the coarsest level, if the view has one.
     pub fn index(&self) -> Option<&'a CoarseIndex> {
         self.index

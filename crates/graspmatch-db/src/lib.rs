@@ -31,6 +31,7 @@
 
 mod error;
 mod format;
+pub mod index;
 pub mod memory;
 mod merge;
 mod meta;

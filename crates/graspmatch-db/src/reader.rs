@@ -64,6 +64,10 @@ pub struct Database {
     encoding: Encoding,
     version: u32,
     derived_metric: std::sync::OnceLock<Vec<f32>>,
+    /// The coarse index read from beside the file (`crate::index`), if there is a valid one.
+    index: Option<graspmatch_core::CoarseIndex>,
+    /// Why the index file beside it was not used, if there is one that is not valid.
+    index_problem: Option<String>,
 }
 
 /// Which of a database's label sets to match with.
@@ -102,7 +106,25 @@ impl Database {
             Storage::Auto if len > READ_LIMIT_BYTES => map_file(&file).map_err(io)?,
             Storage::Auto | Storage::Read => read_file(&mut file, len).map_err(io)?,
         };
-        Self::check(p, map)
+        let mut db = Self::check(p, map)?;
+        // The index only saves work, so a bad one is set aside with its reason, not fatal.
+        match crate::index::read_index(&db) {
+            Ok(index) => db.index = index,
+            Err(e) => db.index_problem = Some(e.to_string()),
+        }
+        Ok(db)
+    }
+
+    /// The coarse index read from beside the file (`graspmatch db index` writes it), which
+    /// every view of this database hands to its matchers.
+    pub fn index(&self) -> Option<&graspmatch_core::CoarseIndex> {
+        self.index.as_ref()
+    }
+
+    /// Why an index file beside the database was set aside (damaged, stale, of a newer
+    /// format), if one was: the database is then matched without it, with the same results.
+    pub fn index_problem(&self) -> Option<&str> {
+        self.index_problem.as_deref()
     }
 
     fn check(p: PathBuf, map: Bytes) -> Result<Self, DbError> {
@@ -259,6 +281,8 @@ impl Database {
             encoding,
             version: header.version,
             derived_metric: std::sync::OnceLock::new(),
+            index: None,
+            index_problem: None,
         };
         db.view()?
             .check_grids()
@@ -404,12 +428,17 @@ impl Database {
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
-        DatabaseView::with_encoding(self.meta.spec.clone(), self.encoding, levels, labels).map_err(
-            |source| DbError::Core {
-                path: self.path.clone(),
-                source,
-            },
-        )
+        let core = |source| DbError::Core {
+            path: self.path.clone(),
+            source,
+        };
+        let view =
+            DatabaseView::with_encoding(self.meta.spec.clone(), self.encoding, levels, labels)
+                .map_err(core)?;
+        match &self.index {
+            Some(index) => view.with_index(index).map_err(core),
+            None => Ok(view),
+        }
     }
 
     /// The grids and their stored labels, viewed in place for the matcher.

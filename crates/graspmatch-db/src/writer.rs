@@ -160,5 +160,7 @@ pub fn write_with_physics(
     result.map_err(|source| DbError::Io {
         path: path.to_path_buf(),
         source,
-    })
+    })?;
+    // An index beside the file described the grids it replaced.
+    crate::index::refresh(path, grids.len())
 }

@@ -622,3 +622,129 @@ fn a_database_read_into_memory_survives_the_file_being_truncated() {
     assert!(mapped.is_mapped());
     assert_eq!(mapped.len(), 3);
 }
+
+/// The index beside a database: written, read back equal, used by every view with the same
+/// results, and set aside (with the reason) when damaged or stale; rewriting a small
+/// database removes the stale one, writing a large one writes a fresh one.
+#[test]
+fn index_files_round_trip_and_are_refused_when_bad() {
+    use graspmatch_core::CoarseIndex;
+    use graspmatch_db::index::{INDEX_MIN_ENTRIES, index_path, read_index, write_index};
+    let (grids, entries, meta) = sample(40);
+    let path = dir().join("indexed.gmdb");
+    graspmatch_db::write(&path, &grids, &entries, &meta).expect("write");
+    let idx = index_path(&path);
+    assert!(!idx.exists(), "a small database gets no index on its own");
+    let db = Database::open(&path).expect("open");
+    assert!(db.index().is_none() && db.index_problem().is_none());
+    let (written, built) = write_index(&db).expect("index");
+    assert_eq!(written, idx);
+    assert_eq!(built, CoarseIndex::build(&db.view().expect("view")));
+    let db = Database::open(&path).expect("open");
+    assert_eq!(db.index(), Some(&built));
+    assert!(db.view().expect("view").index().is_some(), "views carry it");
+    // The same results with and without it.
+    let config = MatchConfig::relaxed_symmetric();
+    let with = Matcher::new(db.view().expect("view"), config.clone(), &Gripper::pr2()).expect("m");
+    let without = Matcher::new(
+        db.view().expect("view").without_index(),
+        config,
+        &Gripper::pr2(),
+    )
+    .expect("m");
+    for e in 0..db.len() {
+        let q = db.view().expect("view").pyramid(e).expect("pyramid");
+        assert_eq!(with.pruned_pool(&q), without.pruned_pool(&q));
+    }
+    // Damage: each kind is refused by name, and the database still opens without it.
+    let good = std::fs::read(&idx).expect("read");
+    let cases: Vec<(&str, Vec<u8>)> = vec![
+        ("magic", {
+            let mut b = good.clone();
+            b[0] ^= 1;
+            b
+        }),
+        ("version", {
+            let mut b = good.clone();
+            b[8] = 9;
+            b
+        }),
+        ("bytes", good[..good.len() - 1].to_vec()),
+        ("checksum", {
+            let mut b = good.clone();
+            let at = b.len() - 3;
+            b[at] ^= 0x40;
+            b
+        }),
+        ("other grids", {
+            let mut b = good.clone();
+            b[32] ^= 1;
+            b
+        }),
+        ("entries", {
+            let mut b = good.clone();
+            b[16] ^= 1;
+            b
+        }),
+    ];
+    for (what, bytes) in cases {
+        std::fs::write(&idx, &bytes).expect("write");
+        let db = Database::open(&path).expect("the database still opens");
+        assert!(db.index().is_none(), "{what}");
+        let problem = db.index_problem().unwrap_or_default().to_owned();
+        assert!(problem.contains("indexed.gmdb.idx"), "{what}: {problem}");
+        assert!(read_index(&db).is_err(), "{what}");
+    }
+    // A tree that is not one, under a valid checksum: refused by the structure check.
+    let mut bad = good.clone();
+    let order_end = 40 + 40 * 4;
+    bad[order_end + 8..order_end + 12].copy_from_slice(&0u32.to_le_bytes()); // root's first child: itself
+    let crc = crc32fast::hash(&bad[40..]);
+    bad[36..40].copy_from_slice(&crc.to_le_bytes());
+    std::fs::write(&idx, &bad).expect("write");
+    assert!(
+        Database::open(&path)
+            .expect("open")
+            .index_problem()
+            .is_some()
+    );
+    // Rewriting the database (under the index threshold) removes the stale index.
+    std::fs::write(&idx, &good).expect("write");
+    let (fewer, e2, m2) = sample(30);
+    graspmatch_db::write(&path, &fewer, &e2, &m2).expect("rewrite");
+    assert!(!idx.exists());
+    assert!(INDEX_MIN_ENTRIES > 40);
+}
+
+/// A database of at least `INDEX_MIN_ENTRIES` entries is written with its index (small
+/// grids, so that the test stays light).
+#[test]
+fn large_databases_are_written_with_an_index() {
+    use graspmatch_core::{Cell, Pyramid, TriGrid};
+    use graspmatch_db::index::{INDEX_MIN_ENTRIES, index_path};
+    let spec = GridSpec::new(0.1, vec![4, 3, 2, 1]).expect("spec");
+    let mut grids = GridDatabase::new(spec.clone());
+    let mut entries = Vec::new();
+    for i in 0..INDEX_MIN_ENTRIES {
+        let g = TriGrid::from_fn(4, |x, y, z| {
+            if (x + 4 * (y + 4 * z)) * 7919 % 64 < i % 64 {
+                Cell::Occupied
+            } else {
+                Cell::Empty
+            }
+        });
+        grids
+            .push(&Pyramid::from_finest(&spec, g).expect("shape"), 1.0)
+            .expect("push");
+        entries.push(EntryMeta::default());
+    }
+    let mut meta = DbMetadata::new(spec, Gripper::pr2());
+    meta.sources.push(SourceMesh::synthetic("pattern"));
+    let path = dir().join("large.gmdb");
+    graspmatch_db::write(&path, &grids, &entries, &meta).expect("write");
+    let db = Database::open(&path).expect("open");
+    assert!(index_path(&path).exists());
+    assert_eq!(db.index().map(|i| i.len()), Some(INDEX_MIN_ENTRIES));
+    std::fs::remove_file(index_path(&path)).ok();
+    std::fs::remove_file(&path).ok();
+}

@@ -204,7 +204,8 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
             query_pyramids(&spec, &Gripper::pr2(), max_q, args.seed ^ 0xA5A5_5A5A),
         ),
         Holder::File(db) => {
-            let view = db.view()?;
+            // Without the file's index: the indexed figures come from one built below.
+            let view = db.view()?.without_index();
             if view.spec() != &spec {
                 bail!(
                     "{}: built for a {} m grid at {:?} cells; the matching parameters ask for {} m at {:?}",

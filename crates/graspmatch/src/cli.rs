@@ -275,6 +275,13 @@ pub enum DbCommand {
     },
     /// Merge databases with the same grid, gripper and labels into one.
     Merge(DbMergeArgs),
+    /// Build the coarse index beside a database (DB.idx): pruned matching then counts only
+    /// the entries that can be kept at the coarsest level, with the same results. Written
+    /// by build-db and db merge for databases of 50,000 grids or more, where it pays.
+    Index {
+        /// The database file.
+        db: PathBuf,
+    },
     /// Build, once, a general-purpose calibrated database for a gripper from generated
     /// household objects, kept in a cache folder; later runs print its path. `evaluate`
     /// and `plan` use it when no --db is given.

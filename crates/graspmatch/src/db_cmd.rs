@@ -1,4 +1,4 @@
-//! `graspmatch db info | verify | merge`.
+//! `graspmatch db info | verify | merge | index | calibrate | default`.
 
 use anyhow::bail;
 use graspmatch_db::Database;
@@ -12,10 +12,32 @@ pub fn run(cmd: DbCommand) -> anyhow::Result<()> {
         DbCommand::Verify { db } => {
             let d = Database::open(&db)?;
             let n = d.verify_grids()?;
+            if let Some(problem) = d.index_problem() {
+                bail!("{problem}");
+            }
+            let index = match d.index() {
+                Some(_) => format!(
+                    "; its index {} is valid",
+                    graspmatch_db::index::index_path(&db).display()
+                ),
+                None => String::new(),
+            };
             println!(
-                "{}: ok: {n} entries, {} bytes; every checksum and every grid is valid",
+                "{}: ok: {n} entries, {} bytes; every checksum and every grid is valid{index}",
                 db.display(),
                 d.file_len()
+            );
+            Ok(())
+        }
+        DbCommand::Index { db } => {
+            let d = Database::open(&db)?;
+            let (path, index) = graspmatch_db::index::write_index(&d)?;
+            println!(
+                "wrote {}: {} entries in {} nodes, {:.1} MB in memory",
+                path.display(),
+                index.len(),
+                index.nodes().len(),
+                index.bytes() as f64 / 1e6
             );
             Ok(())
         }
@@ -33,6 +55,16 @@ fn info(db: &Database) -> anyhow::Result<()> {
     println!("file          {}", db.path().display());
     println!("format        graspmatch database v{}", db.format_version());
     println!("written by    {}", m.written_by);
+    match (db.index(), db.index_problem()) {
+        (Some(ix), _) => println!(
+            "index         {} ({} nodes, {:.1} MB)",
+            graspmatch_db::index::index_path(db.path()).display(),
+            ix.nodes().len(),
+            ix.bytes() as f64 / 1e6
+        ),
+        (None, Some(problem)) => println!("index         not used: {problem}"),
+        (None, None) => println!("index         none (`graspmatch db index` writes one)"),
+    }
     println!(
         "entries       {} ({} bytes, {:.0} bytes/entry)",
         db.len(),

@@ -34,6 +34,9 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
     inputs.extend(args.source.params.clone());
     crate::sensor_args::refuse_outputs_over_inputs(&[args.out.as_deref()], &inputs)?;
     let db = Database::open(&crate::db_cmd::resolve_db(args.db.as_deref())?)?;
+    if let Some(problem) = db.index_problem() {
+        tracing::warn!("{problem}; matching without the index (same results, slower)");
+    }
     let config = if args.source.params.is_some() || args.source.preset.is_some() {
         Some(crate::params::load(&args.source)?)
     } else {

@@ -48,6 +48,9 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
         &inputs,
     )?;
     let db = Database::open(&crate::db_cmd::resolve_db(args.db.as_deref())?)?;
+    if let Some(problem) = db.index_problem() {
+        tracing::warn!("{problem}; matching without the index (same results, slower)");
+    }
     let matcher = crate::evaluate::open_matcher(&db, &args.source, args.match_labels.set(), None)?;
     let gripper = db.metadata().gripper.clone();
     let obs = args.sensor.load()?;
