@@ -713,7 +713,7 @@ fn index_files_round_trip_and_are_refused_when_bad() {
     let (fewer, e2, m2) = sample(30);
     graspmatch_db::write(&path, &fewer, &e2, &m2).expect("rewrite");
     assert!(!idx.exists());
-    assert!(INDEX_MIN_ENTRIES > 40);
+    const { assert!(INDEX_MIN_ENTRIES > 40) };
 }
 
 /// A database of at least `INDEX_MIN_ENTRIES` entries is written with its index (small

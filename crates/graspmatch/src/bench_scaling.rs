@@ -2,8 +2,8 @@
 //! one run on one growing database of synthetic solid-shape grids.
 //!
 //! Every size is a prefix of the next, the queries are the same at every size, and each
-//! figure is the best of the measured modes' own runs: pruned with the paper's settings,
-//! pruned with the default preset, exhaustive with the paper's settings.
+//! figure is one run of each mode: pruned with the paper's settings and with the default
+//! preset, each without and with the coarse index, and exhaustive with the paper's settings.
 
 use std::time::Instant;
 
@@ -29,6 +29,13 @@ struct Row {
     pruned_default_matched: f64,
     exhaustive_queries_per_s: f64,
     exhaustive_bytes_per_s: f64,
+    /// Pruned with the coarse index (`graspmatch_core::CoarseIndex`; the same results).
+    indexed_zhang2011_queries_per_s: f64,
+    indexed_default_queries_per_s: f64,
+    /// Share of the entries the indexed first pruning step counted (default preset).
+    indexed_default_counted_share: f64,
+    index_bytes: usize,
+    index_build_s: f64,
 }
 
 /// The whole run.
@@ -105,6 +112,19 @@ pub fn run(args: BenchScalingArgs) -> anyhow::Result<()> {
         let m_default = Matcher::new(view.clone(), default.clone(), &gripper)?;
         let (p_qps, p_matched) = rate(&m_paper, &queries, MatchMode::Pruned)?;
         let (d_qps, d_matched) = rate(&m_default, &queries, MatchMode::Pruned)?;
+        let t = Instant::now();
+        let index = graspmatch_core::CoarseIndex::build(&view);
+        let index_build_s = t.elapsed().as_secs_f64();
+        let indexed = view.clone().with_index(&index)?;
+        let i_paper = Matcher::new(indexed.clone(), paper.clone(), &gripper)?;
+        let i_default = Matcher::new(indexed, default.clone(), &gripper)?;
+        let (ip_qps, ip_matched) = rate(&i_paper, &queries, MatchMode::Pruned)?;
+        index.take_counted_share();
+        let (id_qps, id_matched) = rate(&i_default, &queries, MatchMode::Pruned)?;
+        let counted = index.take_counted_share().unwrap_or(1.0);
+        if (ip_matched, id_matched) != (p_matched, d_matched) {
+            bail!("internal error: matching with the index matched other queries");
+        }
         let (e_qps, _) = rate(
             &m_paper,
             &queries[..args.exhaustive_queries.min(queries.len())],
@@ -122,6 +142,11 @@ pub fn run(args: BenchScalingArgs) -> anyhow::Result<()> {
             pruned_default_matched: d_matched,
             exhaustive_queries_per_s: e_qps,
             exhaustive_bytes_per_s: e_qps * view.grid_bytes_per_entry() as f64 * size as f64,
+            indexed_zhang2011_queries_per_s: ip_qps,
+            indexed_default_queries_per_s: id_qps,
+            indexed_default_counted_share: counted,
+            index_bytes: index.bytes(),
+            index_build_s,
         });
     }
     pb.finish_and_clear();
@@ -131,7 +156,7 @@ pub fn run(args: BenchScalingArgs) -> anyhow::Result<()> {
         threads: rayon::current_num_threads(),
         queries: args.queries,
         exhaustive_queries: args.exhaustive_queries,
-        index: "none: the pruned matcher's only pass over every entry is the coarsest level's (2 words an entry and copy)",
+        index: "graspmatch_core::CoarseIndex over the coarsest level (exact: the same results as without it)",
         rows,
     };
     let md = markdown(&report);
@@ -162,6 +187,11 @@ pub fn run(args: BenchScalingArgs) -> anyhow::Result<()> {
                 &format!("pruned, {}", graspmatch_core::DEFAULT_PRESET),
                 &|r| r.pruned_default_queries_per_s,
             ),
+            series("indexed, zhang2011", &|r| r.indexed_zhang2011_queries_per_s),
+            series(
+                &format!("indexed, {}", graspmatch_core::DEFAULT_PRESET),
+                &|r| r.indexed_default_queries_per_s,
+            ),
             series("exhaustive", &|r| r.exhaustive_queries_per_s),
         ],
     )?;
@@ -180,21 +210,32 @@ fn markdown(r: &Report) -> String {
     let mut s = format!(
         "Matching against database size: {}, {} threads, {} queries pruned, {} exhaustive; \
          default preset {}.\n\n\
-         | grids | memory | generation s | pruned zhang2011 q/s (matched) | pruned {} q/s (matched) | exhaustive q/s | exhaustive GB/s |\n\
-         |---:|---:|---:|---:|---:|---:|---:|\n",
-        r.source, r.threads, r.queries, r.exhaustive_queries, r.default_preset, r.default_preset
+         | grids | memory | generation s | pruned zhang2011 q/s (matched) | indexed zhang2011 q/s | pruned {} q/s (matched) | indexed {} q/s (entries counted) | index MB (build s) | exhaustive q/s | exhaustive GB/s |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        r.source,
+        r.threads,
+        r.queries,
+        r.exhaustive_queries,
+        r.default_preset,
+        r.default_preset,
+        r.default_preset
     );
     for x in &r.rows {
         s += &format!(
-            "| {} | {:.2} GB ({:.0} B/entry) | {:.0} | {:.0} ({:.0} %) | {:.0} ({:.0} %) | {:.2} | {:.1} |\n",
+            "| {} | {:.2} GB ({:.0} B/entry) | {:.0} | {:.0} ({:.0} %) | {:.0} | {:.0} ({:.0} %) | {:.0} ({:.0} %) | {:.1} ({:.2}) | {:.2} | {:.1} |\n",
             x.grids,
             x.database_bytes / 1e9,
             x.bytes_per_entry,
             x.generation_s,
             x.pruned_zhang2011_queries_per_s,
             100.0 * x.pruned_zhang2011_matched,
+            x.indexed_zhang2011_queries_per_s,
             x.pruned_default_queries_per_s,
             100.0 * x.pruned_default_matched,
+            x.indexed_default_queries_per_s,
+            100.0 * x.indexed_default_counted_share,
+            x.index_bytes as f64 / 1e6,
+            x.index_build_s,
             x.exhaustive_queries_per_s,
             x.exhaustive_bytes_per_s / 1e9
         );
