@@ -687,6 +687,17 @@ const CASES: &[Case] = &[
     },
     Case {
         kind: "database",
+        name: "db-index-damaged",
+        files: &[
+            ("x.gmdb", Content::Made(|f| read(&f.db))),
+            ("x.gmdb.idx", Content::Text("GMINDEX1 but nothing after it")),
+        ],
+        args: "db verify {dir}/x.gmdb",
+        exit: 2,
+        says: "x.gmdb.idx",
+    },
+    Case {
+        kind: "database",
         name: "db-is-a-folder",
         files: &[],
         args: "evaluate --db {dir} --grasps {grasps} --cloud {cloud}",
