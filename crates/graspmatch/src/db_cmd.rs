@@ -39,6 +39,13 @@ pub fn run(cmd: DbCommand) -> anyhow::Result<()> {
                 index.nodes().len(),
                 index.bytes() as f64 / 1e6
             );
+            if index.len() < graspmatch_db::index::INDEX_MIN_ENTRIES {
+                println!(
+                    "note: below {} grids the index seldom pays (same results; measured 0.86-1.28x, docs/matching.md); delete {} to match without it",
+                    graspmatch_db::index::INDEX_MIN_ENTRIES,
+                    path.display()
+                );
+            }
             Ok(())
         }
         DbCommand::Merge(args) => merge(args),

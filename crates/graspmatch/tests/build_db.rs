@@ -131,6 +131,37 @@ fn build_info_verify_merge_and_match() {
     let o = graspmatch(&["db", "verify", s(&a)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 
+    // The index beside it: written on request, reported, verified, and the same matching.
+    let before = graspmatch(&["bench", "match", "--db", s(&a), "--queries", "20", "--json"]);
+    let o = graspmatch(&["db", "index", s(&a)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let idx = d.join("a.gmdb.idx");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("a.gmdb.idx") && idx.exists());
+    let info = String::from_utf8_lossy(&graspmatch(&["db", "info", s(&a)]).stdout).into_owned();
+    assert!(
+        info.lines()
+            .any(|l| l.starts_with("index") && l.contains("a.gmdb.idx")),
+        "{info}"
+    );
+    let o = graspmatch(&["db", "verify", s(&a)]);
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("index"),
+        "{o:?}"
+    );
+    let after = graspmatch(&["bench", "match", "--db", s(&a), "--queries", "20", "--json"]);
+    for o in [&before, &after] {
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+        assert_eq!(v["index"]["same_results"], true, "{v}");
+        assert_eq!(
+            v["matched_fraction"],
+            serde_json::from_slice::<serde_json::Value>(&before.stdout).expect("JSON")["matched_fraction"]
+        );
+    }
+    // Rewriting the database (a small one) removes the index that described the old file.
+    assert!(build(&objs, &a, &["--seed", "9"]).status.success());
+    assert!(!idx.exists());
+    assert!(build(&objs, &a, &[]).status.success());
+
     let m = d.join("m.gmdb");
     let o = graspmatch(&["db", "merge", s(&a), s(&c), "--out", s(&m)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -97,6 +97,29 @@ fn bench_match_json_has_the_tracked_figures() {
         assert!(v[key].as_f64().is_some_and(|x| x > 0.0), "{key}: {v}");
     }
     assert_eq!(v["db_grids"], 60);
+    let ix = &v["index"];
+    assert_eq!(ix["same_results"], true, "{v}");
+    for key in [
+        "queries_per_s",
+        "single_thread_queries_per_s",
+        "index_bytes",
+        "counted_share",
+    ] {
+        assert!(
+            ix[key].as_f64().is_some_and(|x| x > 0.0),
+            "index {key}: {v}"
+        );
+    }
+    assert!(
+        ix["counted_share"].as_f64().is_some_and(|x| x <= 1.0),
+        "{v}"
+    );
+    assert!(
+        ix["recall_vs_exhaustive"]
+            .as_f64()
+            .is_some_and(|x| (0.0..=1.0).contains(&x)),
+        "{v}"
+    );
     // 40³, 25³, 10³ and 5³ cells, one bit each (perfect information: occupied or not),
     // padded to words, plus a 4-byte label.
     assert_eq!(
