@@ -615,7 +615,15 @@ impl<'a> Matcher<'a> {
                 },
             });
         }
-        top.into_sorted().into_iter().map(|r| r.cand).collect()
+        // The finest level's order is the pool's, (key, entry, copy); a coarser level's only
+        // the next level's visiting order (best first for its early exit), which changes no
+        // result, so ties there may come in any order.
+        let kept = if level == 0 {
+            top.into_sorted()
+        } else {
+            top.into_key_order()
+        };
+        kept.into_iter().map(|r| r.cand).collect()
     }
 
     /// The exact `k` nearest entries by total distance `d`, no limits: `(entry, d)` nearest

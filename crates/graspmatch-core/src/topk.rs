@@ -79,6 +79,15 @@ impl<T: Keyed> TopK<T> {
         }
     }
 
+    /// The kept items by key, items of equal key in no set order: for callers to whom the
+    /// order is only a visiting order (cheaper than the full comparison of `into_sorted`).
+    pub(crate) fn into_key_order(mut self) -> Vec<T> {
+        self.cut();
+        self.buf
+            .sort_unstable_by(|a, b| a.key().total_cmp(&b.key()));
+        self.buf
+    }
+
     /// The kept items, smallest first.
     pub(crate) fn into_sorted(mut self) -> Vec<T> {
         self.cut();
