@@ -337,16 +337,7 @@ impl GridDatabase {
     /// Re-encodes every entry as `[occupied | empty]`.
     fn reencode_as_tri(&mut self) {
         for (level, words) in self.levels.iter_mut().enumerate() {
-            let n = self.spec.levels()[level];
-            let w = words_for(n);
-            let mut valid = vec![0u64; w];
-            fill_bits(&mut valid, n * n * n);
-            let mut out = Vec::with_capacity(2 * words.len());
-            for occ in words.chunks_exact(w) {
-                out.extend_from_slice(occ);
-                out.extend(occ.iter().zip(&valid).map(|(o, v)| !o & v));
-            }
-            *words = out;
+            *words = perfect_to_tri(self.spec.levels()[level], words);
         }
         self.encoding = Encoding::Tri;
     }
@@ -391,4 +382,18 @@ impl GridDatabase {
             index: None,
         }
     }
+}
+
+/// Grids of `n`³ cells stored as occupied bits alone ([`Encoding::Perfect`], one after the
+/// other) as `[occupied | empty]` words ([`Encoding::Tri`]): every cell not occupied is empty.
+pub(crate) fn perfect_to_tri(n: usize, occupied: &[u64]) -> Vec<u64> {
+    let w = words_for(n);
+    let mut valid = vec![0u64; w];
+    fill_bits(&mut valid, n * n * n);
+    let mut out = Vec::with_capacity(2 * occupied.len());
+    for occ in occupied.chunks_exact(w) {
+        out.extend_from_slice(occ);
+        out.extend(occ.iter().zip(&valid).map(|(o, v)| !o & v));
+    }
+    out
 }

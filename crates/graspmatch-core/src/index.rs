@@ -19,17 +19,18 @@
 //! changes. How much it saves depends on how the database clusters: on sparse, independent
 //! synthetic grids about a third of the entries are counted at 100,000 grids.
 //!
-//! The index holds a copy of each entry's coarsest grid in leaf order (`4 · words` bytes an
-//! entry, 32 at 5³ cells) and one meet a node, about 40 bytes an entry in all; a few per cent
-//! of an entry's 10,108 bytes.
+//! The index holds a copy of each entry's coarsest grid in leaf order, in the database's
+//! encoding (16 bytes an entry at 5³ cells with perfect information), so that a leaf is
+//! counted in one batch, and one meet a node: 27-29 bytes an entry in all, under 0.3 % of an
+//! entry's 10,108 bytes.
 
 use std::ops::Range;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use crate::database::DatabaseView;
+use crate::database::{DatabaseView, perfect_to_tri};
 use crate::distance::{Encoding, EntryWords, Kernel};
 use crate::error::CoreError;
-use crate::grid::{fill_bits, words_for};
+use crate::grid::words_for;
 
 /// Entries a leaf holds at most: small leaves bound tightly (on 100,000 synthetic grids 16
 /// counted 35 % of the entries against 61 % with 64), and a leaf's entries are counted in
@@ -531,20 +532,9 @@ impl CoarseIndex {
 
 /// Every entry's grid at `level` as `[occupied | empty]` words, entry by entry.
 fn tri_codes(db: &DatabaseView<'_>, level: usize) -> Vec<u64> {
-    let n = db.spec().levels()[level];
-    let w = words_for(n);
     let all = db.level_words(level);
     match all.encoding {
         Encoding::Tri => all.words.to_vec(),
-        Encoding::Perfect => {
-            let mut valid = vec![0u64; w];
-            fill_bits(&mut valid, n * n * n);
-            let mut out = Vec::with_capacity(all.words.len() * 2);
-            for occ in all.words.chunks_exact(w) {
-                out.extend_from_slice(occ);
-                out.extend(occ.iter().zip(&valid).map(|(o, v)| !o & v));
-            }
-            out
-        }
+        Encoding::Perfect => perfect_to_tri(db.spec().levels()[level], all.words),
     }
 }
