@@ -9,7 +9,11 @@
 //! reliability curve can be checked (`experiment generalisation`). Two of the features are
 //! not of the grid but of the scene around it, which the caller measures
 //! (`graspmatch_plan::holding`): the lever of the grasped object's weight about the closing
-//! axis and how vertical that axis is ([`Feature::needs_scene`]).
+//! axis and how vertical that axis is ([`Feature::needs_scene`]). One more is the matching
+//! score again, at poses perturbed as the physics trial perturbs its grasps
+//! ([`Feature::NearbyMatching`]): a grasp that holds only where it was placed, to the
+//! millimetre, does not hold on a robot. It costs [`NEARBY_POSES`] more matches, so a model
+//! that reads it carries a [`Calibration::screen`] without it for ranking many candidates.
 
 use serde::{Deserialize, Serialize};
 
@@ -33,7 +37,21 @@ pub enum Feature {
     ObjectHeight,
     /// How vertical the closing axis is, |closing axis · up| in [0, 1].
     ClosingUp,
+    /// The mean graspable feature score at [`NEARBY_POSES`] poses around the grasp,
+    /// perturbed as the physics trial perturbs (normal deviates of [`NEARBY_SIGMA_M`] per
+    /// axis and [`NEARBY_SIGMA_DEG`] about a random axis), in [0, 1]
+    /// (`graspmatch_plan::nearby`).
+    NearbyMatching,
 }
+
+/// Poses around a grasp whose graspable feature scores [`Feature::NearbyMatching`] averages.
+pub const NEARBY_POSES: usize = 8;
+
+/// Standard deviation of those poses' shift along each axis, metres (the physics trial's).
+pub const NEARBY_SIGMA_M: f32 = 0.003;
+
+/// Standard deviation of their rotation, degrees (the physics trial's).
+pub const NEARBY_SIGMA_DEG: f32 = 3.0;
 
 impl Feature {
     /// Its name in a model's formula (and in files: the serde name).
@@ -45,6 +63,7 @@ impl Feature {
             Feature::LeverArm => "lever_arm",
             Feature::ObjectHeight => "object_height",
             Feature::ClosingUp => "closing_up",
+            Feature::NearbyMatching => "nearby_matching",
         }
     }
 
@@ -75,6 +94,9 @@ pub struct Features {
     /// How vertical the closing axis is, |closing axis · up| in [0, 1] (0 when not
     /// measured).
     pub closing_up: f64,
+    /// The mean graspable feature score at poses around the grasp, in [0, 1] (0 when not
+    /// measured).
+    pub nearby_matching: f64,
 }
 
 impl Features {
@@ -87,6 +109,7 @@ impl Features {
             Feature::LeverArm => 10.0 * self.lever_arm_m,
             Feature::ObjectHeight => 10.0 * self.object_height_m,
             Feature::ClosingUp => self.closing_up,
+            Feature::NearbyMatching => self.nearby_matching,
         }
     }
 }
@@ -103,6 +126,11 @@ pub struct Calibration {
     pub bias: f64,
     /// Grasps it was fitted on.
     pub fitted_on: usize,
+    /// When the model reads [`Feature::NearbyMatching`]: the same fit without it, which a
+    /// planner ranks its many candidates by before it measures the feature on the few it
+    /// returns.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub screen: Option<Box<Calibration>>,
 }
 
 impl Calibration {
@@ -117,13 +145,39 @@ impl Calibration {
                 "a calibration needs one finite weight per feature and a finite bias".into(),
             ));
         }
-        Ok(self)
+        if let Some(screen) = &self.screen
+            && (screen.needs_nearby() || screen.screen.is_some())
+        {
+            return Err(CoreError::InvalidCalibration(
+                "a calibration's screen must not read the nearby matching score".into(),
+            ));
+        }
+        let screen = self
+            .screen
+            .map(|s| s.validated().map(Box::new))
+            .transpose()?;
+        Ok(Self { screen, ..self })
     }
 
     /// Whether a feature it reads is measured on the scene around the grid
     /// ([`Feature::needs_scene`]): the caller must then segment the view.
     pub fn needs_scene(&self) -> bool {
         self.features.iter().any(|f| f.needs_scene())
+    }
+
+    /// Whether it reads [`Feature::NearbyMatching`]: the caller must then match the grasp
+    /// at [`NEARBY_POSES`] more poses.
+    pub fn needs_nearby(&self) -> bool {
+        self.features.contains(&Feature::NearbyMatching)
+    }
+
+    /// The model to rank many candidates by before the nearby score is measured: its
+    /// [`Calibration::screen`] when it reads that score and has one, else itself.
+    pub fn screening(&self) -> &Calibration {
+        match &self.screen {
+            Some(s) if self.needs_nearby() => s,
+            _ => self,
+        }
     }
 
     /// The probability that a grasp with features `x` holds, in (0, 1).
@@ -139,13 +193,23 @@ impl Calibration {
     }
 
     /// The largest probability a grasp with the features `x` can have whatever its
-    /// graspable feature score (`x.matching` is ignored): the score lies in [0, 1] (a
-    /// weighted mean of labels in [0, 1], the fallback score or 0) and the model is
-    /// monotone in it, so the larger of the two ends. What lets a planner that returns the
-    /// best few grasps leave unmatched the candidates that cannot be among them.
+    /// graspable feature scores (`x.matching` and `x.nearby_matching` are ignored): the
+    /// scores lie in [0, 1] (weighted means of labels in [0, 1], the fallback score or 0)
+    /// and the model is monotone in each, so the largest of the four corners. What lets a
+    /// planner that returns the best few grasps leave unmatched the candidates that cannot
+    /// be among them.
     pub fn max_probability_over_matching(&self, x: &Features) -> f64 {
-        let at = |matching| self.probability(&Features { matching, ..*x });
-        at(0.0).max(at(1.0))
+        let at = |matching, nearby_matching| {
+            self.probability(&Features {
+                matching,
+                nearby_matching,
+                ..*x
+            })
+        };
+        at(0.0, 0.0)
+            .max(at(1.0, 0.0))
+            .max(at(0.0, 1.0))
+            .max(at(1.0, 1.0))
     }
 
     /// Fits the model on `samples` of `(features, held)` by Newton's method on the
@@ -206,6 +270,7 @@ impl Calibration {
             weights: beta[1..].to_vec(),
             bias: beta[0],
             fitted_on: samples.len(),
+            screen: None,
         }
         .validated()
     }
@@ -307,6 +372,7 @@ mod tests {
             weights: vec![5.0, -2.0],
             bias: -2.0,
             fitted_on: 10,
+            screen: None,
         };
         assert!(new.needs_scene());
         assert_eq!(
@@ -320,6 +386,7 @@ mod tests {
             Feature::LeverArm,
             Feature::ObjectHeight,
             Feature::ClosingUp,
+            Feature::NearbyMatching,
         ] {
             let text = toml::to_string(&Calibration {
                 features: vec![f],
@@ -366,19 +433,22 @@ mod tests {
         /// one of the ends reaches it, whatever the sign of the matching weight.
         #[test]
         fn the_bound_over_matching_holds_every_score(
-            w in prop::collection::vec(-8.0f64..8.0, 6),
+            w in prop::collection::vec(-8.0f64..8.0, 7),
             bias in -6.0f64..6.0,
-            x in prop::collection::vec(0.0f64..1.0, 6),
+            x in prop::collection::vec(0.0f64..1.0, 7),
             m in 0.0f64..=1.0,
+            n in 0.0f64..=1.0,
         ) {
             let c = Calibration {
                 features: vec![
                     Feature::Baseline, Feature::Matching, Feature::KnownFraction,
                     Feature::LeverArm, Feature::ObjectHeight, Feature::ClosingUp,
+                    Feature::NearbyMatching,
                 ],
                 weights: w,
                 bias,
                 fitted_on: 0,
+                screen: None,
             };
             let f = Features {
                 matching: m,
@@ -387,11 +457,18 @@ mod tests {
                 lever_arm_m: 0.1 * x[2],
                 object_height_m: 0.1 * x[3],
                 closing_up: x[4],
+                nearby_matching: n,
             };
-            let bound = c.max_probability_over_matching(&Features { matching: x[5], ..f });
+            let bound = c.max_probability_over_matching(
+                &Features { matching: x[5], nearby_matching: x[6], ..f },
+            );
             prop_assert!(c.probability(&f) <= bound);
-            let ends = [0.0, 1.0].map(|matching| c.probability(&Features { matching, ..f }));
-            prop_assert!(ends.contains(&bound));
+            let corners = [(0.0, 0.0), (0.0, 1.0), (1.0, 0.0), (1.0, 1.0)].map(
+                |(matching, nearby_matching)| {
+                    c.probability(&Features { matching, nearby_matching, ..f })
+                },
+            );
+            prop_assert!(corners.contains(&bound));
         }
     }
 
@@ -419,6 +496,54 @@ mod tests {
             weights: vec![f64::NAN],
             bias: 0.0,
             fitted_on: 1,
+            screen: None,
+        };
+        assert!(bad.validated().is_err());
+    }
+
+    #[test]
+    fn a_model_reading_the_nearby_score_ranks_by_its_screen_which_must_not_read_it() {
+        let screen = Calibration {
+            features: vec![Feature::Matching],
+            weights: vec![4.0],
+            bias: -2.0,
+            fitted_on: 20,
+            screen: None,
+        };
+        let full = Calibration {
+            features: vec![Feature::Matching, Feature::NearbyMatching],
+            weights: vec![2.0, 3.0],
+            bias: -2.5,
+            fitted_on: 20,
+            screen: Some(Box::new(screen.clone())),
+        }
+        .validated()
+        .expect("a valid model");
+        assert!(full.needs_nearby() && !screen.needs_nearby());
+        assert_eq!(full.screening(), &screen);
+        assert_eq!(screen.screening(), &screen);
+        let x = Features {
+            matching: 0.8,
+            nearby_matching: 0.2,
+            ..Features::default()
+        };
+        assert!((full.probability(&x) - sigmoid(-2.5 + 1.6 + 0.6)).abs() < 1e-12);
+        // The screen round-trips through the database's record (TOML).
+        let text = toml::to_string(&full).expect("toml");
+        let back: Calibration = toml::from_str(&text).expect("read back");
+        assert_eq!(back, full);
+        // A screen that reads the nearby score is refused, as is a bad weight inside it.
+        let bad = Calibration {
+            screen: Some(Box::new(full.clone())),
+            ..full.clone()
+        };
+        assert!(bad.validated().is_err());
+        let bad = Calibration {
+            screen: Some(Box::new(Calibration {
+                weights: vec![f64::INFINITY],
+                ..screen
+            })),
+            ..full
         };
         assert!(bad.validated().is_err());
     }

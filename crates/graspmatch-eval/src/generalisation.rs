@@ -171,6 +171,10 @@ pub struct Trial {
     /// What the view says about holding it beyond its grid (reports before it: zeros).
     #[serde(default)]
     pub holding: Holding,
+    /// The mean matching score (whole database) at the grasp's nearby poses
+    /// ([`graspmatch_core::Feature::NearbyMatching`]; reports before it: 0).
+    #[serde(default)]
+    pub nearby_matching: f64,
 }
 
 impl Trial {
@@ -181,8 +185,12 @@ impl Trial {
 
     /// Its calibration features (its scores against the whole database).
     pub fn features(&self) -> graspmatch_core::Features {
-        self.holding
-            .features(self.full().matching, self.baseline, self.known_fraction)
+        graspmatch_core::Features {
+            nearby_matching: self.nearby_matching,
+            ..self
+                .holding
+                .features(self.full().matching, self.baseline, self.known_fraction)
+        }
     }
 
     /// The score against the whole database.
@@ -339,6 +347,8 @@ pub struct SceneQuery {
     pub holding: Holding,
     /// The grid pyramid extracted from the scene's view.
     pub pyramid: Pyramid,
+    /// The pyramids at the grasp's nearby poses ([`graspmatch_plan::nearby::nearby_poses`]).
+    pub nearby: Vec<Pyramid>,
 }
 
 /// The benchmark's scenes, scanned and tried in physics, not yet matched.
@@ -479,6 +489,10 @@ pub fn collect_scenes(
                     let known = grid.known_fraction();
                     let holding = holding_scene.holding(&pose, gripper);
                     let pyramid = Pyramid::from_finest(spec, grid)?;
+                    let nearby = graspmatch_plan::nearby::nearby_poses(&pose)
+                        .iter()
+                        .map(|p| Pyramid::from_finest(spec, obs.extract(p, spec)))
+                        .collect::<Result<Vec<_>, _>>()?;
                     let (held, ran) = match truth.and_then(|t| t.get(scene, &pose)) {
                         Some(known) => known,
                         None => {
@@ -505,6 +519,7 @@ pub fn collect_scenes(
                         known_fraction: known,
                         holding,
                         pyramid,
+                        nearby,
                     })
                 })
                 .collect::<Result<_, ExperimentError>>()?;
@@ -594,8 +609,28 @@ pub fn score_scenes(
                     })
                 })
                 .collect::<Result<Vec<_>, ExperimentError>>()?;
+            // The nearby score against the whole database only (what the calibration reads).
+            let nearby_matching = match (matchers.last(), q.nearby.is_empty()) {
+                (Some(m), false) => {
+                    let left_out = q
+                        .held_out
+                        .and_then(|h| placement.last().and_then(|a| a.get(h).cloned().flatten()))
+                        .unwrap_or(0..0);
+                    let mut sum = 0.0;
+                    for p in &q.nearby {
+                        sum += m
+                            .evaluate_excluding(p, MatchMode::Pruned, left_out.clone())?
+                            .score;
+                    }
+                    sum / q.nearby.len() as f64
+                }
+                _ => 0.0,
+            };
             let calibrated = calibration.zip(scores.last()).map(|(c, s)| {
-                c.probability(&q.holding.features(s.matching, q.baseline, q.known_fraction))
+                c.probability(&graspmatch_core::Features {
+                    nearby_matching,
+                    ..q.holding.features(s.matching, q.baseline, q.known_fraction)
+                })
             });
             Ok(Trial {
                 calibrated,
@@ -610,6 +645,7 @@ pub fn score_scenes(
                 known_fraction: q.known_fraction,
                 holding: q.holding,
                 scores,
+                nearby_matching,
             })
         })
         .collect::<Result<_, ExperimentError>>()?;
@@ -653,16 +689,27 @@ pub fn generalisation(
 }
 
 /// Fits a calibration of the probability of holding on `outcome`'s grasps (their scores
-/// against the whole database): a logistic model of the matching score, the baseline's and
-/// the known share of the grid, lightly penalised.
+/// against the whole database): a logistic model of [`CALIBRATION_FEATURES`], lightly
+/// penalised, with its screen (the same fit without the nearby score) in it.
 pub fn fit_calibration(outcome: &Outcome) -> Result<graspmatch_core::Calibration, ExperimentError> {
-    use graspmatch_core::{Calibration, Features};
+    use graspmatch_core::{Calibration, Feature, Features};
     let samples: Vec<(Features, bool)> = outcome
         .trials
         .iter()
         .map(|t| (t.features(), t.holds()))
         .collect();
-    Ok(Calibration::fit(CALIBRATION_FEATURES, &samples, 1.0)?)
+    let screen_features: Vec<Feature> = CALIBRATION_FEATURES
+        .iter()
+        .copied()
+        .filter(|&f| f != Feature::NearbyMatching)
+        .collect();
+    let screen = Calibration::fit(&screen_features, &samples, 1.0)?;
+    let full = Calibration::fit(CALIBRATION_FEATURES, &samples, 1.0)?;
+    Ok(Calibration {
+        screen: Some(Box::new(screen)),
+        ..full
+    }
+    .validated()?)
 }
 
 /// The features `db calibrate` fits its model on: the scores and the known share, and
@@ -670,13 +717,15 @@ pub fn fit_calibration(outcome: &Outcome) -> Result<graspmatch_core::Calibration
 /// how vertical that axis is. Chosen by leave-objects-out cross-validation on the
 /// calibration objects of `db default` (ROC AUC 0.894 -> 0.918, planner candidates
 /// 0.797 -> 0.844; docs/generalisation.md, "Beyond the grid"); the object's height and
-/// length, the approach's tilt and the grasp's height added nothing.
+/// length, the approach's tilt and the grasp's height added nothing. Then the mean score
+/// at the grasp's nearby poses (0.915 -> 0.923, planner 0.838 -> 0.853, same folds).
 pub const CALIBRATION_FEATURES: &[graspmatch_core::Feature] = &[
     graspmatch_core::Feature::Matching,
     graspmatch_core::Feature::Baseline,
     graspmatch_core::Feature::KnownFraction,
     graspmatch_core::Feature::LeverArm,
     graspmatch_core::Feature::ClosingUp,
+    graspmatch_core::Feature::NearbyMatching,
 ];
 
 /// Summary figures of one scorer on a set of trials.
@@ -1048,6 +1097,7 @@ mod tests {
             known_fraction: 0.5,
             calibrated: None,
             holding: Holding::default(),
+            nearby_matching: score,
             scores: vec![GraspScore {
                 db_objects: 1,
                 matching: score,

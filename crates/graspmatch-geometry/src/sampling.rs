@@ -177,3 +177,25 @@ pub fn perturb(pose: &Pose, params: &SamplingParams, rng: &mut impl Rng) -> Pose
         (Quat::from_axis_angle(axis, angle) * pose.rotation).normalize(),
     )
 }
+
+/// A pose near `pose`: each position axis moved by a normal deviate of `sigma_m` (metres),
+/// and a rotation about a uniformly random axis by a normal deviate of `sigma_deg`
+/// (degrees). The physics trial's perturbation, and the nearby poses a calibration reads.
+pub fn perturb_normal(pose: &Pose, sigma_m: f32, sigma_deg: f32, rng: &mut impl Rng) -> Pose {
+    let mut normal = || -> f32 {
+        // Box–Muller: two uniforms to one standard normal deviate.
+        let u1: f32 = rng.random::<f32>().max(1e-7);
+        let u2: f32 = rng.random();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f32::consts::PI * u2).cos()
+    };
+    let shift = Vec3::new(normal(), normal(), normal()) * sigma_m;
+    let axis = Vec3::new(normal(), normal(), normal())
+        .try_normalize()
+        .unwrap_or(Vec3::Z);
+    let angle = normal() * sigma_deg.to_radians();
+    // The rotation turns the gripper about its own centre, in the world.
+    Pose::from_parts(
+        pose.translation + shift,
+        Quat::from_axis_angle(axis, angle) * pose.rotation,
+    )
+}

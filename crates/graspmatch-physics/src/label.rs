@@ -1,12 +1,13 @@
 //! A grasp's physics label: the share of trials that held, over the nominal pose and small
 //! random perturbations of it.
 
-use glam::{Quat, Vec3};
 use graspmatch_core::Gripper;
 use parry3d::math::Pose;
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
+
+use graspmatch_geometry::sampling::perturb_normal as perturb;
 
 use crate::object::PlacedObject;
 use crate::params::TrialParams;
@@ -39,27 +40,6 @@ impl PhysicsLabel {
     pub fn steps(&self) -> u64 {
         self.results.iter().map(|r| r.steps as u64).sum()
     }
-}
-
-/// A pose near `pose`: each position axis moved by a normal deviate of `sigma_m`, and a
-/// rotation about a uniformly random axis by a normal deviate of `sigma_deg`.
-pub fn perturb(pose: &Pose, sigma_m: f32, sigma_deg: f32, rng: &mut ChaCha8Rng) -> Pose {
-    let mut normal = || -> f32 {
-        // Box–Muller: two uniforms to one standard normal deviate.
-        let u1: f32 = rng.random::<f32>().max(1e-7);
-        let u2: f32 = rng.random();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f32::consts::PI * u2).cos()
-    };
-    let shift = Vec3::new(normal(), normal(), normal()) * sigma_m;
-    let axis = Vec3::new(normal(), normal(), normal())
-        .try_normalize()
-        .unwrap_or(Vec3::Z);
-    let angle = normal() * sigma_deg.to_radians();
-    // The rotation turns the gripper about its own centre, in the world.
-    Pose::from_parts(
-        pose.translation + shift,
-        Quat::from_axis_angle(axis, angle) * pose.rotation,
-    )
 }
 
 /// Tries `gripper` at `world_from_gripper` `params.trials` times: once as given, then at

@@ -35,7 +35,8 @@ pub mod params;
 pub mod trial;
 
 pub use error::PhysicsError;
-pub use label::{PhysicsLabel, label_grasp, perturb};
+pub use graspmatch_geometry::sampling::perturb_normal as perturb;
+pub use label::{PhysicsLabel, label_grasp};
 pub use object::{PhysicsObject, PlacedObject};
 pub use params::{ObjectParams, PhysicsParams, TrialParams};
 pub use trial::{NotRun, Outcome, TrialResult, pre_check, run_trial};

@@ -58,6 +58,9 @@ pub struct GraspResult {
     pub known_fraction: f64,
     /// The neighbour pool, nearest first.
     pub neighbours: Vec<Neighbour>,
+    /// The mean graspable feature score at the grasp's nearby poses, in [0, 1], when the
+    /// score reads it ([`ScoreRule::needs_nearby`]).
+    pub nearby_matching: Option<f64>,
 }
 
 /// Refuses matching `db` with `config` when `gripper` (the caller's, if given) is not the
@@ -187,14 +190,25 @@ impl Evaluator {
         } else {
             vec![Holding::default(); grasps.len()]
         };
+        // The score at each grasp's nearby poses, when the score reads it (that many more
+        // matches a grasp).
+        let nearby: Vec<Option<f64>> = if self.rule.needs_nearby() {
+            grasps
+                .par_iter()
+                .map(|g| graspmatch_plan::nearby::nearby_matching(obs, &matcher, g, 0..0).map(Some))
+                .collect::<Result<_, _>>()?
+        } else {
+            vec![None; grasps.len()]
+        };
         Ok(evals
             .into_iter()
             .zip(&pyramids)
-            .zip(&holdings)
-            .map(|((e, q), h)| {
+            .zip(holdings.iter().zip(&nearby))
+            .map(|((e, q), (h, &n))| {
                 let b = baseline.score(q.finest());
                 GraspResult {
-                    score: self.rule.of(&e, b, h),
+                    score: self.rule.of(&e, b, h, n.unwrap_or(0.0)),
+                    nearby_matching: n,
                     matching: e.score,
                     baseline: b,
                     status: e.status,

@@ -103,6 +103,10 @@ pub struct ScoreRecord {
     pub known_fraction: f64,
     /// Size of the neighbour pool.
     pub neighbours: usize,
+    /// The mean graspable feature score at the grasp's nearby poses, in [0, 1], when the
+    /// score (a calibration that reads it) measured it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nearby_matching: Option<f64>,
 }
 
 /// A scores file.

@@ -201,15 +201,29 @@ impl ScoreRule {
         matches!(self, ScoreRule::Probability(c) if c.needs_scene())
     }
 
-    /// The score of evaluation `e` whose baseline score is `baseline` and whose view says
-    /// `holding` of it, in [0, 1].
-    pub fn of(&self, e: &Evaluation, baseline: f64, holding: &graspmatch_plan::Holding) -> f64 {
+    /// Whether the score reads the matching score at the grasp's nearby poses
+    /// ([`graspmatch_plan::nearby`]): each grasp is then matched that many more times.
+    pub fn needs_nearby(&self) -> bool {
+        matches!(self, ScoreRule::Probability(c) if c.needs_nearby())
+    }
+
+    /// The score of evaluation `e` whose baseline score is `baseline`, whose view says
+    /// `holding` of it and whose mean score at its nearby poses is `nearby_matching` (read
+    /// only where [`ScoreRule::needs_nearby`]), in [0, 1].
+    pub fn of(
+        &self,
+        e: &Evaluation,
+        baseline: f64,
+        holding: &graspmatch_plan::Holding,
+        nearby_matching: f64,
+    ) -> f64 {
         match self {
             ScoreRule::Matching => e.score,
             ScoreRule::Hybrid => graspmatch_core::hybrid_score(e.score, baseline),
-            ScoreRule::Probability(c) => {
-                c.probability(&holding.features(e.score, baseline, e.known_fraction))
-            }
+            ScoreRule::Probability(c) => c.probability(&graspmatch_core::Features {
+                nearby_matching,
+                ..holding.features(e.score, baseline, e.known_fraction)
+            }),
         }
     }
 }

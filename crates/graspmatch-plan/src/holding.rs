@@ -88,7 +88,8 @@ pub struct Holding {
 
 impl Holding {
     /// A calibration's features of a grasp: its `matching` and `baseline` scores, the
-    /// `known_fraction` of its grid, and these measurements of it.
+    /// `known_fraction` of its grid, and these measurements of it (the nearby score is
+    /// 0: [`crate::nearby::nearby_matching`] measures it where a model reads it).
     pub fn features(
         &self,
         matching: f64,
@@ -102,6 +103,7 @@ impl Holding {
             lever_arm_m: f64::from(self.lever_arm_m),
             object_height_m: f64::from(self.object_height_m),
             closing_up: f64::from(self.closing_up),
+            nearby_matching: 0.0,
         }
     }
 }

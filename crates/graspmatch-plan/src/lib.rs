@@ -34,6 +34,7 @@
 pub mod approach;
 pub mod holding;
 pub mod index;
+pub mod nearby;
 pub mod planner;
 pub mod ranking;
 pub mod refusal;

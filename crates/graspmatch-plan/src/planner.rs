@@ -148,7 +148,8 @@ pub struct PlannedGrasp {
     pub baseline: f64,
     /// What the view says about holding it beyond its grid (the grasped object's lever).
     pub holding: Holding,
-    /// The score it was ranked by ([`PlanParams::score`]), in [0, 1].
+    /// The score it was ranked by ([`PlanParams::score`]; a calibration that reads the
+    /// nearby score ranks by its screen), in [0, 1].
     pub score: f64,
 }
 

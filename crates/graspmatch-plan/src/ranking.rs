@@ -9,6 +9,13 @@
 //! matching stops when no candidate left can reach the last returned grasp (or the least
 //! score). The grasps returned, their order and the refusals are those of matching every
 //! candidate (the tests hold them equal); only the count of candidates matched differs.
+//!
+//! A calibration that reads the score at a grasp's nearby poses
+//! ([`graspmatch_core::Feature::NearbyMatching`]) would cost eight more matches a
+//! candidate: candidates are ranked by its screen (the same fit without that feature).
+//! Scoring the returned grasps by the full model and ordering them by it was measured and
+//! not kept: on the planning benchmark the first grasp held in 0.754 of single-object
+//! scenes against 0.769, at 0.89 s a scene against 0.63 (docs/planning.md).
 
 use graspmatch_core::{CoreError, Evaluation, MatchMode, Matcher, Pyramid};
 use graspmatch_geometry::Pose;
@@ -47,7 +54,9 @@ pub fn rank_value(
 ) -> f64 {
     match (params.score, &params.calibration) {
         (PlanScore::Matching, _) => matching,
-        (PlanScore::Probability, Some(c)) => c.probability(&h.features(matching, baseline, known)),
+        (PlanScore::Probability, Some(c)) => c
+            .screening()
+            .probability(&h.features(matching, baseline, known)),
         _ => graspmatch_core::hybrid_score(matching, baseline),
     }
 }
@@ -56,9 +65,9 @@ pub fn rank_value(
 pub fn rank_bound(params: &PlanParams, baseline: f64, known: f64, h: &Holding) -> f64 {
     match (params.score, &params.calibration) {
         (PlanScore::Matching, _) => 1.0,
-        (PlanScore::Probability, Some(c)) => {
-            c.max_probability_over_matching(&h.features(0.0, baseline, known))
-        }
+        (PlanScore::Probability, Some(c)) => c
+            .screening()
+            .max_probability_over_matching(&h.features(0.0, baseline, known)),
         _ => graspmatch_core::hybrid_score(1.0, baseline),
     }
 }

@@ -166,6 +166,7 @@ proptest! {
                 weights,
                 bias,
                 fitted_on: 0,
+                screen: None,
             }),
             ..PlanParams::default()
         };

@@ -305,3 +305,80 @@ fn a_flat_bar_and_a_small_cube_get_grasps_that_hold_and_a_wide_ball_is_refused()
         ),
     }
 }
+
+#[test]
+fn a_calibration_reading_the_nearby_score_plans_by_its_screen_and_the_nearby_score_is_the_mean_over_its_poses()
+ {
+    use graspmatch_core::calibration::{NEARBY_POSES, NEARBY_SIGMA_M};
+    use graspmatch_core::{Calibration, Feature, MatchMode, Pyramid};
+    use graspmatch_plan::nearby::{nearby_matching, nearby_poses};
+    let spec = GridSpec::zhang2011();
+    let db = database(&spec);
+    let matcher =
+        Matcher::new(db.view(), MatchConfig::relaxed(), &Gripper::pr2()).expect("matcher");
+    let objects = scene(&[0, 1]);
+    let cam = look_at(Vec3::new(0.6, -0.2, 0.5), Vec3::new(0.0, 0.0, 0.04));
+    let sim = SimScene::new(&objects, Some(0.0)).expect("sim");
+    let obs = Observations::new(vec![View::Depth {
+        image: sim.render(&Intrinsics::vga(), &cam, &NoiseModel::kinect(), 3),
+        world_from_camera: cam,
+    }])
+    .expect("obs");
+    let screen = Calibration {
+        features: vec![Feature::Matching, Feature::Baseline],
+        weights: vec![4.0, 1.0],
+        bias: -3.0,
+        fitted_on: 0,
+        screen: None,
+    };
+    let full = Calibration {
+        features: vec![
+            Feature::Matching,
+            Feature::Baseline,
+            Feature::NearbyMatching,
+        ],
+        weights: vec![0.5, 1.0, 6.0],
+        bias: -4.0,
+        fitted_on: 0,
+        screen: Some(Box::new(screen.clone())),
+    };
+    let params = |c: &Calibration| PlanParams {
+        candidates: 120,
+        top_k: 6,
+        score: PlanScore::Probability,
+        calibration: Some(c.clone()),
+        ..PlanParams::default()
+    };
+    let screened = plan(&obs, &matcher, &Gripper::pr2(), &params(&screen)).expect("plan");
+    let full_plan = plan(&obs, &matcher, &Gripper::pr2(), &params(&full)).expect("plan");
+    assert!(!screened.grasps.is_empty());
+    let key = |p: &graspmatch_plan::Plan| -> Vec<([f32; 3], f64)> {
+        p.grasps
+            .iter()
+            .map(|g| (g.pose.translation.to_array(), g.score))
+            .collect()
+    };
+    assert_eq!(key(&screened), key(&full_plan));
+    for g in &screened.grasps {
+        let n = nearby_matching(&obs, &matcher, &g.pose, 0..0).expect("nearby");
+        // The plain reference: each nearby pose's grid matched on its own, then averaged.
+        let poses = nearby_poses(&g.pose);
+        assert_eq!(poses.len(), NEARBY_POSES);
+        assert_eq!(poses, nearby_poses(&g.pose), "deterministic in the pose");
+        assert!(poses.iter().all(|p| *p != g.pose
+            && p.translation.distance(g.pose.translation) < 6.0 * NEARBY_SIGMA_M * 3f32.sqrt()));
+        let mean = poses
+            .iter()
+            .map(|p| {
+                let q = Pyramid::from_finest(&spec, obs.extract(p, &spec)).expect("pyramid");
+                matcher
+                    .evaluate_with(&q, MatchMode::Pruned)
+                    .expect("match")
+                    .score
+            })
+            .sum::<f64>()
+            / poses.len() as f64;
+        assert!((n - mean).abs() < 1e-12, "{n} vs {mean}");
+        assert!((0.0..=1.0).contains(&n));
+    }
+}

@@ -319,8 +319,10 @@ impl PyEvaluator {
     /// sensor data) from a point cloud (`points` `(N, 3)` metres and the sensor's
     /// `viewpoint`) or a depth image (`depth` `(H, W)` metres, `intrinsics` `[fx, fy, cx, cy]`
     /// or `K`, `camera_pose` of the optical frame), or both. Returns a dict of arrays of
-    /// length M: `score`, `matching`, `baseline`, `known_fraction` (float64), `status`
-    /// (a list of `matched`, `all_unknown`, `no_match`, `collides`) and `neighbours` (int64).
+    /// length M: `score`, `matching`, `baseline`, `known_fraction`, `nearby_matching`
+    /// (float64; NaN unless the database's calibration reads the score at the grasp's
+    /// nearby poses), `status` (a list of `matched`, `all_unknown`, `no_match`, `collides`)
+    /// and `neighbours` (int64).
     #[pyo3(signature = (grasps, *, points=None, viewpoint=None, depth=None, intrinsics=None, camera_pose=None))]
     #[allow(clippy::too_many_arguments)]
     fn evaluate<'py>(
@@ -347,6 +349,10 @@ impl PyEvaluator {
         d.set_item("matching", col(|r| r.matching))?;
         d.set_item("baseline", col(|r| r.baseline))?;
         d.set_item("known_fraction", col(|r| r.known_fraction))?;
+        d.set_item(
+            "nearby_matching",
+            col(|r| r.nearby_matching.unwrap_or(f64::NAN)),
+        )?;
         d.set_item(
             "status",
             PyList::new(py, results.iter().map(|r| status_name(r.status)))?,

@@ -97,6 +97,10 @@ def test_evaluate_equals_the_cli(scene):
         assert got["score"][i] == pytest.approx(w["score"], abs=1e-12)
         assert got["baseline"][i] == pytest.approx(w["baseline"], abs=1e-12)
         assert got["known_fraction"][i] == pytest.approx(w["known_fraction"], abs=1e-12)
+        if "nearby_matching" in w:
+            assert got["nearby_matching"][i] == pytest.approx(w["nearby_matching"], abs=1e-12)
+        else:
+            assert np.isnan(got["nearby_matching"][i])
         assert got["status"][i] == w["status"]
         assert got["neighbours"][i] == w["neighbours"]
     # The same grasps as matrices, and the database given by path.

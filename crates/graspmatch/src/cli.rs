@@ -769,6 +769,10 @@ pub struct DefaultDbArgs {
     /// Build again even if the cached database exists.
     #[arg(long)]
     pub rebuild: bool,
+    /// Fit the calibration again on the cached database (a few minutes: its grids are kept),
+    /// e.g. after an upgrade whose model reads more of the scene.
+    #[arg(long, conflicts_with = "rebuild")]
+    pub recalibrate: bool,
     /// Tune the cell distance and the neighbour vote on the calibration objects before
     /// fitting (`db calibrate --tune`).
     #[arg(long)]

@@ -323,34 +323,53 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
         labels.push_str(&format!("-v{views}"));
     }
     let path = dir.join(default_name(&format!("{}-{labels}", a.gripper), a.objects));
+    let objects = dir.join(format!("objects-seed1-{}", a.objects));
     if path.exists() && !a.rebuild {
         let db = Database::open(&path)?;
-        // A database cached by an earlier version keeps its model, which does not read the
-        // grasped object's lever: valid, but it ranks and calibrates worse.
-        if crate::params::calibration_for_db(&db)?.is_some_and(|c| !c.needs_scene()) {
+        let current = crate::params::calibration_for_db(&db)?
+            .is_some_and(|c| c.needs_scene() && c.needs_nearby());
+        if a.recalibrate {
+            drop(db);
+            if !objects.is_dir() {
+                generate_default_objects(a.objects, &objects)?;
+            }
+            let fresh = dir.join(format!(
+                ".recalibrated-{}",
+                default_name(&a.gripper, a.objects)
+            ));
+            calibrate_default(&path, &objects, a, views, physics, &fresh)?;
+            // The index (from 50,000 grids) goes with its database; the grids are the same.
+            let fresh_index = graspmatch_db::index::index_path(&fresh);
+            if fresh_index.exists() {
+                std::fs::rename(&fresh_index, graspmatch_db::index::index_path(&path))
+                    .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            }
+            std::fs::rename(&fresh, &path)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            println!("{}", path.display());
+            return Ok(());
+        }
+        // A database cached by an earlier version keeps its model, which does not read all
+        // that the current one does: valid, but it ranks and calibrates worse.
+        if !current {
             eprintln!(
-                "graspmatch db default: {}: calibrated on the scores alone, by an earlier \
-                 version; --rebuild fits the model that also reads the object's lever \
-                 (docs/generalisation.md)",
+                "graspmatch db default: {}: calibrated by an earlier version (its model does \
+                 not read the object's lever or the score at nearby poses); --recalibrate fits \
+                 the current model in a few minutes (docs/generalisation.md)",
                 path.display()
             );
         }
         println!("{} ({} grids; cached)", path.display(), db.len());
         return Ok(());
     }
+    if a.recalibrate {
+        bail!(
+            "--recalibrate: no cached database {} to calibrate again; run `graspmatch db default` to build it",
+            path.display()
+        );
+    }
     std::fs::create_dir_all(&dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
-    let objects = dir.join(format!("objects-seed1-{}", a.objects));
-    eprintln!(
-        "graspmatch db default: generating {} objects in {}",
-        a.objects,
-        objects.display()
-    );
-    crate::objects_cmd::generate(crate::cli::GenerateArgs {
-        count: a.objects,
-        first: 0,
-        seed: 1,
-        out: objects.clone(),
-    })?;
+    generate_default_objects(a.objects, &objects)?;
     let raw = dir.join(format!(
         ".uncalibrated-{}",
         default_name(&a.gripper, a.objects)
@@ -378,9 +397,39 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
         &crate::build_db::interrupt_flag(),
     )?;
     crate::build_db::print_report(&build, &raw);
-    // Calibrate on two objects of each family that the database holds (the builder skips
-    // objects with no grasp at all).
-    let held: std::collections::HashSet<String> = Database::open(&raw)?
+    let r = calibrate_default(&raw, &objects, a, views, physics, &path);
+    let _ = std::fs::remove_file(&raw);
+    r?;
+    println!("{}", path.display());
+    Ok(())
+}
+
+/// Generates `db default`'s `count` objects (seed 1) into `objects`.
+fn generate_default_objects(count: u64, objects: &std::path::Path) -> anyhow::Result<()> {
+    eprintln!(
+        "graspmatch db default: generating {count} objects in {}",
+        objects.display()
+    );
+    crate::objects_cmd::generate(crate::cli::GenerateArgs {
+        count,
+        first: 0,
+        seed: 1,
+        out: objects.to_path_buf(),
+    })
+}
+
+/// Calibrates `db` (built from the generated `objects`) on two objects of each family that
+/// it holds (the builder skips objects with no grasp at all), `views` noisy views each, and
+/// writes the calibrated database to `out`.
+fn calibrate_default(
+    db: &std::path::Path,
+    objects: &std::path::Path,
+    a: &crate::cli::DefaultDbArgs,
+    views: usize,
+    physics: graspmatch_physics::PhysicsParams,
+    out: &std::path::Path,
+) -> anyhow::Result<()> {
+    let held: std::collections::HashSet<String> = Database::open(db)?
         .metadata()
         .sources
         .iter()
@@ -401,8 +450,8 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
         "graspmatch db default: calibrating on {} of its objects (one noisy view each, physics trials)",
         calibration_objects.len()
     );
-    let r = crate::experiment::calibrate(&graspmatch_eval::runs::calibrate::CalibrateRequest {
-        db: raw.clone(),
+    crate::experiment::calibrate(&graspmatch_eval::runs::calibrate::CalibrateRequest {
+        db: db.to_path_buf(),
         objects: calibration_objects,
         scenes: graspmatch_eval::runs::benchmark::SceneRequest {
             params: graspmatch_eval::generalisation::GeneralisationParams {
@@ -417,10 +466,7 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
         tune_report: None,
         truth_from: None,
         report_dir: None,
-        out: path.clone(),
-    });
-    let _ = std::fs::remove_file(&raw);
-    r?;
-    println!("{}", path.display());
+        out: out.to_path_buf(),
+    })?;
     Ok(())
 }

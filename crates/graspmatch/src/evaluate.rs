@@ -75,6 +75,7 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
                 status: r.status,
                 known_fraction: r.known_fraction,
                 neighbours: r.neighbours.len(),
+                nearby_matching: r.nearby_matching,
             })
             .collect(),
     };

@@ -160,6 +160,7 @@ mod tests {
             weights: vec![4.0],
             bias: -2.0,
             fitted_on: 100,
+            screen: None,
         };
         let calibrated = db_with(
             "calibrated",

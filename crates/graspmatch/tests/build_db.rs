@@ -966,10 +966,34 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
         .filter_map(|f| f.as_str())
         .collect();
     assert!(
-        features.contains(&"lever_arm") && features.contains(&"closing_up"),
+        features.contains(&"lever_arm")
+            && features.contains(&"closing_up")
+            && features.contains(&"nearby_matching"),
         "{features:?}"
     );
+    // Its screen (what the planner ranks by) is the same fit without the nearby score.
+    let screen: Vec<&str> = report["model"]["screen"]["features"]
+        .as_array()
+        .expect("screen features")
+        .iter()
+        .filter_map(|f| f.as_str())
+        .collect();
+    assert_eq!(screen.len() + 1, features.len(), "{screen:?}");
+    assert!(!screen.contains(&"nearby_matching"), "{screen:?}");
     let trials = report["trials"].as_array().expect("trials");
+    let nearby: Vec<(f64, f64)> = trials
+        .iter()
+        .map(|t| {
+            let n = t["nearby_matching"].as_f64().expect("nearby");
+            let m = t["scores"][0]["matching"].as_f64().expect("matching");
+            (n, m)
+        })
+        .collect();
+    assert!(nearby.iter().all(|&(n, _)| (0.0..=1.0).contains(&n)));
+    assert!(
+        nearby.iter().any(|&(n, m)| (n - m).abs() > 1e-6),
+        "{nearby:?}"
+    );
     let levers: Vec<f64> = trials
         .iter()
         .map(|t| t["holding"]["lever_arm_m"].as_f64().expect("lever"))
@@ -1134,8 +1158,8 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
         "good_per_object = 20\nbad_per_object = 27\ncolliding_per_object = 4\nmax_candidates = 1500\n",
     )
     .expect("dataset");
-    let run_default = || {
-        graspmatch(&[
+    let run_default_with = |extra: &[&str]| {
+        let mut args = vec![
             "db",
             "default",
             "--objects",
@@ -1150,8 +1174,11 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
             s(&dataset),
             "--cache",
             s(&cache),
-        ])
+        ];
+        args.extend(extra);
+        graspmatch(&args)
     };
+    let run_default = || run_default_with(&[]);
     let o = run_default();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let names: Vec<String> = std::fs::read_dir(&cache)
@@ -1176,8 +1203,21 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
+    let model_line = |p: &Path| {
+        let o = graspmatch(&["db", "info", s(p)]);
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .find(|l| l.starts_with("calibration"))
+            .map(str::to_owned)
+            .unwrap_or_default()
+    };
+    let fitted = model_line(&path);
+    assert!(
+        fitted.contains("lever_arm") && fitted.contains("nearby_matching"),
+        "{fitted}"
+    );
     // One cached by an earlier version (its model reads the scores alone) is used, with a
-    // hint that --rebuild fits the current model.
+    // hint that --recalibrate fits the current model; --recalibrate does, keeping the grids.
     let current = std::fs::read(&path).expect("read");
     let db = graspmatch_db::Database::open(&path).expect("open");
     let mut build = db.metadata().build.clone();
@@ -1193,9 +1233,29 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("--rebuild") && err.contains("scores alone"),
+        err.contains("--recalibrate") && err.contains("earlier version"),
         "{err}"
     );
+    assert!(!model_line(&path).contains("nearby_matching"));
+    let o = run_default_with(&["--recalibrate"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        model_line(&path),
+        fitted,
+        "the same objects, scenes and trials"
+    );
+    let o = run_default();
+    assert!(
+        o.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(std::fs::read_dir(&cache).expect("cache").all(|e| {
+        !e.expect("entry")
+            .file_name()
+            .to_string_lossy()
+            .starts_with(".recalibrated")
+    }));
     std::fs::write(&path, current).expect("restore");
     // A scene of a generated object it never held, and two grasps.
     let scan = dir("default-scan");
@@ -1249,6 +1309,10 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
         let p = c["score"].as_f64().expect("score");
         assert!(p > 0.0 && p < 1.0, "{c}");
         assert_eq!(c["baseline"], h["baseline"]);
+        // The calibration reads the score at the grasp's nearby poses; the hybrid does not.
+        let n = c["nearby_matching"].as_f64().expect("nearby score");
+        assert!((0.0..=1.0).contains(&n), "{c}");
+        assert!(h.get("nearby_matching").is_none(), "{h}");
     }
     assert_ne!(calibrated[0]["score"], hybrid[0]["score"]);
     // Without a cache there is nothing to fall back on: one line saying how to get one.

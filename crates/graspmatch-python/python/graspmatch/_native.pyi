@@ -72,8 +72,8 @@ class Evaluator:
         intrinsics: Optional[_Array] = None,
         camera_pose: Optional[_Array] = None,
     ) -> Dict[str, Union[npt.NDArray[np.float64], npt.NDArray[np.int64], List[str]]]:
-        """score, matching, baseline, known_fraction (float64), status (list of str),
-        neighbours (int64), one per grasp."""
+        """score, matching, baseline, known_fraction, nearby_matching (float64; NaN unless
+        the calibration reads it), status (list of str), neighbours (int64), one per grasp."""
         ...
 
 def build_database(
