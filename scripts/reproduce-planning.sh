@@ -13,10 +13,10 @@ TEST=("$W/gen-test" "$W/ycb-test")
 cargo build --release --quiet
 # The planning benchmark on the calibrated physics-labelled database, then on db default's.
 $BIN experiment plan --db "$W/phys-cal.gmdb" --objects "${TEST[@]}" --clutter 10 --out-dir docs/results/plan
-DEFAULT=$($BIN db default --cache "$W/cache" | tail -1)
+DEFAULT=$($BIN db default --cache "$W/cache" | tail -1 | cut -d" " -f1)
 $BIN experiment plan --db "$DEFAULT" --objects "${TEST[@]}" --clutter 10 --out-dir docs/results/plan-default
 $BIN experiment generalisation --db "$DEFAULT" --objects "${TEST[@]}" --object-counts 0 \
-  --out-dir docs/results/generalisation/default-3
+  --out-dir docs/results/generalisation/default-5
 # The physics trial against MuJoCo.
 mkdir -p "$W/crosscheck" docs/results/physics-crosscheck
 $BIN experiment physics-export --objects "${TEST[@]}" --per-object 8 --out "$W/crosscheck/export.json"
@@ -25,6 +25,6 @@ python3 scripts/mujoco_crosscheck.py "$W/crosscheck/export.json" --out "$X/cross
 python3 scripts/mujoco_crosscheck.py "$W/crosscheck/export.json" --skip-between-pads --out "$X/skip-between-pads.json"
 python3 scripts/mujoco_crosscheck.py "$W/crosscheck/export.json" --solref "" --out "$X/mujoco-default-solref.json"
 python3 scripts/mujoco_crosscheck.py "$W/crosscheck/export.json" --impratio 1 --out "$X/impratio-1.json"
-find docs/results/plan docs/results/plan-default docs/results/generalisation/default-3 \
+find docs/results/plan docs/results/plan-default docs/results/generalisation/default-5 \
   \( -name '*.json' -o -name '*.svg' \) -delete
 rm -f "$X"/*.json

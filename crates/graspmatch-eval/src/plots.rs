@@ -187,6 +187,9 @@ pub fn write_lines(
         RGBColor(210, 40, 40),
         RGBColor(30, 150, 60),
         RGBColor(130, 60, 160),
+        // A fifth, so that a reliability plot's five curves (the diagonal and four scores)
+        // are told apart.
+        RGBColor(230, 140, 20),
     ];
     let bounds = (x0, x1, y0 - pad, y1 + pad);
     write_png_and_svg(
