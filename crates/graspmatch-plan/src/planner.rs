@@ -52,6 +52,9 @@ pub struct PlanParams {
     pub min_closing_points: usize,
     /// An object wider (across the table) and taller than the gripper's opening by more
     /// than this is refused without a search, metres (a large value turns the test off).
+    /// The default, −3 mm, keeps room for the edges one view misses: an 8.53 cm ball
+    /// measured under the 8.3 cm opening and got grasps that collide with it
+    /// (docs/planning.md).
     pub too_wide_margin_m: f32,
     /// No observed point may lie this close to a pad's inner face in the closing region,
     /// metres: the surface would most likely go on through the finger.
@@ -111,7 +114,7 @@ impl Default for PlanParams {
             finer_search: true,
             min_closing_points: 15,
             pad_margin_m: 0.004,
-            too_wide_margin_m: 0.0,
+            too_wide_margin_m: -0.003,
             nms_distance_m: 0.01,
             nms_angle_rad: 0.35,
             score: PlanScore::Hybrid,
@@ -394,6 +397,7 @@ pub fn plan(
                 c,
                 &shapes[c],
                 gripper,
+                params.too_wide_margin_m,
                 params.search.table_clearance_m,
                 tallies[c],
                 Some((b, params.min_score)),
@@ -600,6 +604,7 @@ pub fn candidates(
                 c,
                 &shapes[c],
                 gripper,
+                params.too_wide_margin_m,
                 params.search.table_clearance_m,
                 out.tallies[c],
                 None,

@@ -50,6 +50,9 @@ pub enum Reason {
         height_m: f32,
         /// The gripper's opening, metres.
         opening_m: f32,
+        /// Added to the opening for the test, metres ([`crate::PlanParams::too_wide_margin_m`]:
+        /// negative keeps room for the edges one view misses).
+        margin_m: f32,
     },
     /// Its top is lower above the table than the fingertips may come.
     TooFlat {
@@ -99,14 +102,25 @@ impl std::fmt::Display for Refusal {
                 width_m,
                 height_m,
                 opening_m,
-            } => write!(
-                f,
-                "too wide for the gripper: {:.1} cm across at its narrowest and {:.1} cm \
-                 high, the fingers open {:.1} cm",
-                width_m * 100.0,
-                height_m * 100.0,
-                opening_m * 100.0
-            ),
+                margin_m,
+            } => {
+                write!(
+                    f,
+                    "too wide for the gripper: {:.1} cm across at its narrowest and {:.1} cm \
+                     high, the fingers open {:.1} cm",
+                    width_m * 100.0,
+                    height_m * 100.0,
+                    opening_m * 100.0
+                )?;
+                if margin_m < 0.0 {
+                    write!(
+                        f,
+                        " (less {:.1} cm kept for the edges one view misses)",
+                        -margin_m * 100.0
+                    )?;
+                }
+                Ok(())
+            }
             Reason::TooFlat {
                 height_m,
                 clearance_m,
@@ -193,21 +207,25 @@ impl ObjectShape {
 }
 
 /// The refusal of cluster `cluster` of shape `shape` after `tally`; `best_score` is the
-/// best score of its candidates when it had some, all below the planner's least score.
+/// best score of its candidates when it had some, all below the planner's least score;
+/// `too_wide_margin_m` is added to the gripper's opening for the too-wide test (the
+/// planner's [`crate::PlanParams::too_wide_margin_m`]).
 pub fn refuse(
     cluster: usize,
     shape: &ObjectShape,
     gripper: &Gripper,
+    too_wide_margin_m: f32,
     clearance_m: f32,
     tally: Tally,
     best_score: Option<(f64, f64)>,
 ) -> Refusal {
     let opening = gripper.max_opening_m;
     let reason = match (shape.width_m, shape.height_m, best_score) {
-        (Some(w), Some(h), _) if shape.too_wide(opening) => Reason::TooWide {
+        (Some(w), Some(h), _) if shape.too_wide(opening + too_wide_margin_m) => Reason::TooWide {
             width_m: w,
             height_m: h,
             opening_m: opening,
+            margin_m: too_wide_margin_m,
         },
         (_, Some(h), _) if h < clearance_m + 0.002 => Reason::TooFlat {
             height_m: h,
@@ -242,8 +260,21 @@ mod tests {
     fn the_reason_follows_the_size_then_the_scores() {
         let g = Gripper::pr2();
         let t = Tally::default();
-        let r = |s: ObjectShape, best| refuse(0, &s, &g, 0.003, t, best).reason;
+        let r = |s: ObjectShape, best| refuse(0, &s, &g, 0.0, 0.003, t, best).reason;
         assert!(matches!(r(shape(0.12, 0.12), None), Reason::TooWide { .. }));
+        // Within the margin of the opening (8.3 cm): refused with the default margin, not
+        // without one; the reason says what was kept.
+        let near = shape(0.081, 0.09);
+        let margin = crate::PlanParams::default().too_wide_margin_m;
+        assert!(margin < 0.0);
+        let refused = refuse(0, &near, &g, margin, 0.003, t, None);
+        assert!(matches!(refused.reason, Reason::TooWide { .. }));
+        assert!(refused.to_string().contains("less 0.3 cm"), "{refused}");
+        assert!(matches!(r(near, None), Reason::EveryPoseFails));
+        assert!(matches!(
+            refuse(0, &shape(0.078, 0.09), &g, margin, 0.003, t, None).reason,
+            Reason::EveryPoseFails
+        ));
         // Wide but low (a plate) or narrow but tall (a bottle) is not too wide.
         assert!(matches!(r(shape(0.2, 0.02), None), Reason::EveryPoseFails));
         assert!(matches!(r(shape(0.05, 0.2), None), Reason::EveryPoseFails));
@@ -255,7 +286,7 @@ mod tests {
             r(shape(0.05, 0.05), Some((0.1, 0.2))),
             Reason::LowScore { .. }
         ));
-        let text = refuse(2, &shape(0.05, 0.004), &g, 0.003, t, None).to_string();
+        let text = refuse(2, &shape(0.05, 0.004), &g, 0.0, 0.003, t, None).to_string();
         assert!(
             text.starts_with("object 2 (100 points") && text.contains("too flat"),
             "{text}"
