@@ -435,6 +435,9 @@ struct ExtractFigures {
     agreement_with_reference: f64,
     db_grids: usize,
     ms_evaluate: f64,
+    /// The same with `--score hybrid`, when the database's default score is a calibration
+    /// that reads the score at nearby poses (eight more matches a grasp).
+    ms_evaluate_hybrid: Option<f64>,
 }
 
 /// The benchmark scene ([`graspmatch_eval::scenes::tabletop`]) with `count` grasps named
@@ -498,7 +501,7 @@ pub fn run_extract(args: crate::cli::BenchExtractArgs) -> anyhow::Result<()> {
     // `evaluate` end to end, as a separate process reading files.
     let dir = std::env::temp_dir().join(format!("graspmatch-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
-    let result = (|| -> anyhow::Result<(usize, f64)> {
+    let result = (|| -> anyhow::Result<(usize, f64, Option<f64>)> {
         graspmatch_sensor::io::write_depth_png(&dir.join("depth.png"), image)?;
         graspmatch_sensor::io::write_json(&dir.join("intrinsics.json"), &image.intrinsics)?;
         graspmatch_sensor::io::write_json(&dir.join("camera.json"), &PoseJson::from_pose(&camera))?;
@@ -531,42 +534,55 @@ pub fn run_extract(args: crate::cli::BenchExtractArgs) -> anyhow::Result<()> {
                 p
             }
         };
-        let db_grids = graspmatch_db::Database::open(&db_path)?.len();
+        let db = graspmatch_db::Database::open(&db_path)?;
+        let db_grids = db.len();
+        let nearby = crate::params::calibration_for_db(&db)?.is_some_and(|c| c.needs_nearby());
+        drop(db);
         let exe = std::env::current_exe()?;
         let s = |p: &std::path::Path| p.display().to_string();
-        let t = Instant::now();
-        let out = std::process::Command::new(exe)
-            .args([
-                "evaluate",
-                "--db",
-                &s(&db_path),
-                "--grasps",
-                &s(&dir.join("grasps.json")),
-            ])
-            .args([
-                "--depth",
-                &s(&dir.join("depth.png")),
-                "--intrinsics",
-                &s(&dir.join("intrinsics.json")),
-            ])
-            .args([
-                "--camera-pose",
-                &s(&dir.join("camera.json")),
-                "--out",
-                &s(&dir.join("scores.json")),
-            ])
-            .output()?;
-        let ms = t.elapsed().as_secs_f64() * 1e3;
-        if !out.status.success() {
-            bail!(
-                "evaluate failed: {}",
-                String::from_utf8_lossy(&out.stderr).trim()
-            );
-        }
-        Ok((db_grids, ms))
+        let evaluate = |extra: &[&str]| -> anyhow::Result<f64> {
+            let t = Instant::now();
+            let out = std::process::Command::new(&exe)
+                .args([
+                    "evaluate",
+                    "--db",
+                    &s(&db_path),
+                    "--grasps",
+                    &s(&dir.join("grasps.json")),
+                ])
+                .args([
+                    "--depth",
+                    &s(&dir.join("depth.png")),
+                    "--intrinsics",
+                    &s(&dir.join("intrinsics.json")),
+                ])
+                .args([
+                    "--camera-pose",
+                    &s(&dir.join("camera.json")),
+                    "--out",
+                    &s(&dir.join("scores.json")),
+                ])
+                .args(extra)
+                .output()?;
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            if !out.status.success() {
+                bail!(
+                    "evaluate failed: {}",
+                    String::from_utf8_lossy(&out.stderr).trim()
+                );
+            }
+            Ok(ms)
+        };
+        let ms = evaluate(&[])?;
+        let hybrid = if nearby {
+            Some(evaluate(&["--score", "hybrid"])?)
+        } else {
+            None
+        };
+        Ok((db_grids, ms, hybrid))
     })();
     let _ = std::fs::remove_dir_all(&dir);
-    let (db_grids, ms_evaluate) = result?;
+    let (db_grids, ms_evaluate, ms_evaluate_hybrid) = result?;
 
     let f = ExtractFigures {
         grids: grasps.len(),
@@ -579,6 +595,7 @@ pub fn run_extract(args: crate::cli::BenchExtractArgs) -> anyhow::Result<()> {
         agreement_with_reference: same as f64 / known.max(1) as f64,
         db_grids,
         ms_evaluate,
+        ms_evaluate_hybrid,
     };
     if args.json {
         println!("{}", serde_json::to_string(&f)?);
@@ -603,6 +620,12 @@ pub fn run_extract(args: crate::cli::BenchExtractArgs) -> anyhow::Result<()> {
             "  evaluate end to end        {:>9.1} ms  (read files, extract, match against {} grids, write scores)",
             f.ms_evaluate, f.db_grids
         );
+        if let Some(h) = f.ms_evaluate_hybrid {
+            println!(
+                "  evaluate, --score hybrid   {h:>9.1} ms  (the calibration's score at nearby poses costs {:.1}x)",
+                f.ms_evaluate / h
+            );
+        }
     }
     Ok(())
 }
