@@ -13,7 +13,7 @@ TEST=("$W/gen-test" "$W/ycb-test")
 cargo build --release --quiet
 # The planning benchmark on the calibrated physics-labelled database, then on db default's.
 $BIN experiment plan --db "$W/phys-cal.gmdb" --objects "${TEST[@]}" --clutter 10 --out-dir docs/results/plan
-DEFAULT=$($BIN db default --cache "$W/cache" | tail -1 | cut -d" " -f1)
+DEFAULT=$($BIN db default --cache "$W/cache" | tail -1)
 $BIN experiment plan --db "$DEFAULT" --objects "${TEST[@]}" --clutter 10 --out-dir docs/results/plan-default
 $BIN experiment generalisation --db "$DEFAULT" --objects "${TEST[@]}" --object-counts 0 \
   --out-dir docs/results/generalisation/default-5

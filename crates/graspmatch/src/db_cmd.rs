@@ -359,7 +359,9 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
                 path.display()
             );
         }
-        println!("{} ({} grids; cached)", path.display(), db.len());
+        // The path alone on standard output, so that `--db "$(graspmatch db default)"` works.
+        eprintln!("graspmatch db default: {} grids, cached", db.len());
+        println!("{}", path.display());
         return Ok(());
     }
     if a.recalibrate {

@@ -1195,13 +1195,17 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
     );
     let path = cache.join(name);
     assert!(path.exists());
-    // The second time it is found, not built.
+    // The second time it is found, not built; standard output is the path alone (for
+    // `--db "$(graspmatch db default)"`), what it found goes to standard error.
     let o = run_default();
-    assert!(String::from_utf8_lossy(&o.stdout).contains("cached"));
+    assert_eq!(
+        String::from_utf8_lossy(&o.stdout).trim_end(),
+        path.display().to_string()
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        o.stderr.is_empty(),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
+        err.contains("cached") && !err.contains("earlier version"),
+        "{err}"
     );
     let model_line = |p: &Path| {
         let o = graspmatch(&["db", "info", s(p)]);
@@ -1246,7 +1250,7 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
     );
     let o = run_default();
     assert!(
-        o.stderr.is_empty(),
+        !String::from_utf8_lossy(&o.stderr).contains("earlier version"),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
