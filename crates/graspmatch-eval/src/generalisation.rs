@@ -610,21 +610,15 @@ pub fn score_scenes(
                 })
                 .collect::<Result<Vec<_>, ExperimentError>>()?;
             // The nearby score against the whole database only (what the calibration reads).
-            let nearby_matching = match (matchers.last(), q.nearby.is_empty()) {
-                (Some(m), false) => {
+            let nearby_matching = match matchers.last() {
+                Some(m) => {
                     let left_out = q
                         .held_out
                         .and_then(|h| placement.last().and_then(|a| a.get(h).cloned().flatten()))
                         .unwrap_or(0..0);
-                    let mut sum = 0.0;
-                    for p in &q.nearby {
-                        sum += m
-                            .evaluate_excluding(p, MatchMode::Pruned, left_out.clone())?
-                            .score;
-                    }
-                    sum / q.nearby.len() as f64
+                    graspmatch_plan::nearby::mean_score(m, &q.nearby, left_out)?
                 }
-                _ => 0.0,
+                None => 0.0,
             };
             let calibrated = calibration.zip(scores.last()).map(|(c, s)| {
                 c.probability(&graspmatch_core::Features {

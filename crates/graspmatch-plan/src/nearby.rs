@@ -49,13 +49,28 @@ pub fn nearby_matching(
     excluded: Range<u32>,
 ) -> Result<f64, CoreError> {
     let spec = matcher.database().spec();
+    let pyramids = nearby_poses(pose)
+        .iter()
+        .map(|p| Pyramid::from_finest(spec, obs.extract(p, spec)))
+        .collect::<Result<Vec<_>, _>>()?;
+    mean_score(matcher, &pyramids, excluded)
+}
+
+/// The mean graspable feature score of `pyramids` (a grasp's nearby grids, extracted
+/// already), each matched pruned with the entries `excluded` left out; 0 for none.
+pub fn mean_score(
+    matcher: &Matcher<'_>,
+    pyramids: &[Pyramid],
+    excluded: Range<u32>,
+) -> Result<f64, CoreError> {
+    if pyramids.is_empty() {
+        return Ok(0.0);
+    }
     let mut sum = 0.0;
-    let poses = nearby_poses(pose);
-    for p in &poses {
-        let pyramid = Pyramid::from_finest(spec, obs.extract(p, spec))?;
+    for p in pyramids {
         sum += matcher
-            .evaluate_excluding(&pyramid, MatchMode::Pruned, excluded.clone())?
+            .evaluate_excluding(p, MatchMode::Pruned, excluded.clone())?
             .score;
     }
-    Ok(sum / poses.len() as f64)
+    Ok(sum / pyramids.len() as f64)
 }
