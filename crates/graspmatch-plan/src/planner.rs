@@ -52,13 +52,21 @@ pub struct PlanParams {
     pub min_closing_points: usize,
     /// An object wider (across the table) and taller than the gripper's opening by more
     /// than this is refused without a search, metres (a large value turns the test off).
-    /// The default, −3 mm, keeps room for the edges one view misses: an 8.53 cm ball
-    /// measured under the 8.3 cm opening and got grasps that collide with it
-    /// (docs/planning.md).
+    /// The default, 2 cm, searches objects a little wider than the opening for a narrower
+    /// part to pinch (a ball's cap, a blob's waist); the clearance from the unseen side
+    /// keeps those grasps off the part the view missed. 5 cm also gets a mug 12 cm across
+    /// with its handle, but a 12 cm ball then gets grasps it cannot hold (docs/planning.md).
+    /// An object wider than the opening that gets no grasp is refused as too wide either
+    /// way.
     pub too_wide_margin_m: f32,
     /// No observed point may lie this close to a pad's inner face in the closing region,
     /// metres: the surface would most likely go on through the finger.
     pub pad_margin_m: f32,
+    /// Least distance between the open gripper (fingers, palm) and the shape prior for the
+    /// unseen side ([`mirrored`], where no view saw through it), metres: one view measures
+    /// an object smaller than it is (an 8.53 cm ball as 8.2 cm), so fingers that only just
+    /// clear the completed object graze the true one (docs/planning.md).
+    pub unseen_clearance_m: f32,
     /// Two returned grasps are duplicates when their centres are closer than this...
     pub nms_distance_m: f32,
     /// ...and their orientations differ by less than this, radians.
@@ -114,7 +122,8 @@ impl Default for PlanParams {
             finer_search: true,
             min_closing_points: 15,
             pad_margin_m: 0.004,
-            too_wide_margin_m: -0.003,
+            unseen_clearance_m: 0.003,
+            too_wide_margin_m: 0.02,
             nms_distance_m: 0.01,
             nms_angle_rad: 0.35,
             score: PlanScore::Hybrid,
@@ -219,7 +228,8 @@ pub enum Reject {
     HitsPoints,
     /// The closing region holds too few points.
     Empty,
-    /// A finger lies in unseen space under an observed surface.
+    /// A finger lies in unseen space under an observed surface, or the gripper comes
+    /// within its clearance of the shape prior for the unseen side.
     Hidden,
 }
 
@@ -242,11 +252,18 @@ pub struct PointTest<'a> {
     pub clearance_m: f32,
     /// Least distance of an observed point from a pad's inner face, metres.
     pub pad_margin_m: f32,
+    /// The shape prior's points for the side the view missed ([`mirrored`], those no view
+    /// saw through), their index, and the least distance the fingers and the palm must keep
+    /// from them, metres: what one view shows of an object is smaller than it is, so the
+    /// gripper must clear the completed object by more than the observed surfaces.
+    pub unseen: Option<(&'a [Vec3], &'a PointIndex, f32)>,
 }
 
 /// Whether the open gripper at `pose` comes closer than `t.clearance_m` to the plane,
-/// holds an observed point in a finger or the palm or within `t.pad_margin_m` of a pad's
-/// inner face, or holds fewer than `t.min_closing` points in its closing region.
+/// holds an observed point in a finger or the palm (more than 2 mm inside) or within
+/// `t.pad_margin_m` of a pad's inner face (either side of it), holds fewer than
+/// `t.min_closing` points in its closing region, or comes within the clearance of a point
+/// of the unseen side's shape prior ([`Reject::Hidden`]).
 pub fn rejected(t: &PointTest<'_>, pose: &Pose) -> Option<Reject> {
     let PointTest {
         points,
@@ -257,6 +274,7 @@ pub fn rejected(t: &PointTest<'_>, pose: &Pose) -> Option<Reject> {
         min_closing,
         clearance_m,
         pad_margin_m,
+        unseen,
     } = *t;
     let boxes = gripper.boxes();
     if let Some(pl) = plane {
@@ -277,6 +295,10 @@ pub fn rejected(t: &PointTest<'_>, pose: &Pose) -> Option<Reject> {
     let within = |b: &graspmatch_core::Aabb, p: Vec3| {
         (0..3).all(|a| p[a] > b.min[a] + shrink && p[a] < b.max[a] - shrink)
     };
+    // The closing region and the pads' layers that `within` does not count.
+    let mut at_pads = boxes.closing_region;
+    at_pads.min[1] -= shrink;
+    at_pads.max[1] += shrink;
     // Only points in a box count: the buckets overlapping the world-frame bounds of the
     // boxes' corners hold them all, and of those a bucket whose every point is too far
     // from all the boxes is skipped untested.
@@ -307,24 +329,52 @@ pub fn rejected(t: &PointTest<'_>, pose: &Pose) -> Option<Reject> {
             {
                 hit = true;
                 return;
-            } else if boxes.closing_region.contains(p.to_array()) {
+            } else if at_pads.contains(p.to_array()) {
                 // A surface at a pad's inner face as it opens fully most likely goes on
-                // through the finger (a ball wider than the opening, seen from one side).
+                // through the finger (a ball wider than the opening, seen from one side);
+                // so does one in the layer of the finger the test above lets pass.
                 if p.y.abs() > half_gap - pad_margin_m {
                     hit = true;
                     return;
                 }
-                inside += 1;
+                inside += usize::from(boxes.closing_region.contains(p.to_array()));
             }
         }
     });
     if hit {
-        Some(Reject::HitsPoints)
-    } else if inside < min_closing {
-        Some(Reject::Empty)
-    } else {
-        None
+        return Some(Reject::HitsPoints);
     }
+    if inside < min_closing {
+        return Some(Reject::Empty);
+    }
+    if let Some((mirrored, m_index, margin)) = unseen {
+        let margin = margin.max(0.0);
+        let clear = [
+            boxes.fingers[0].grown(margin),
+            boxes.fingers[1].grown(margin),
+            boxes.palm.grown(margin),
+        ];
+        let reach = clear.map(|b| b.grown(m_index.bucket_reach()));
+        // A box grown by `margin` reaches at most `margin` × √3 further along a world axis.
+        let out = Vec3::splat(margin * 1.75);
+        let mut near = false;
+        m_index.in_box(lo - out, hi + out, |centre, ids| {
+            let c = pose.inverse_transform_point(centre).to_array();
+            if near || !reach.iter().any(|b| b.contains(c)) {
+                return;
+            }
+            near = ids.iter().any(|&i| {
+                let p = pose
+                    .inverse_transform_point(mirrored[i as usize])
+                    .to_array();
+                clear.iter().any(|b| b.contains(p))
+            });
+        });
+        if near {
+            return Some(Reject::Hidden);
+        }
+    }
+    None
 }
 
 /// The candidates the planner scores: collision-free grasps on the observed objects,
@@ -495,6 +545,15 @@ pub fn candidates(
             seen.insert((v.x as i32, v.y as i32, v.z as i32))
         })
         .collect();
+    // The shape prior for the unseen side of every object.
+    let prior: Option<Vec<Vec3>> = plane.map(|pl| {
+        objs.iter()
+            .flat_map(|ids| {
+                let pts: Vec<Vec3> = ids.iter().map(|&i| points[i as usize]).collect();
+                mirrored(&pts, &pl)
+            })
+            .collect()
+    });
     let world = World {
         obs,
         points: &points,
@@ -504,13 +563,25 @@ pub fn candidates(
         plane,
         band,
         heights: plane.map(|pl| Heights::new(pl, &standing)),
-        completed: plane.map(|pl| {
+        completed: plane.zip(prior.as_ref()).map(|(pl, m)| {
             let mut all = standing.clone();
-            for ids in &objs {
-                let pts: Vec<Vec3> = ids.iter().map(|&i| points[i as usize]).collect();
-                all.extend(mirrored(&pts, &pl));
-            }
+            all.extend_from_slice(m);
             Heights::new(pl, &all)
+        }),
+        // Thinned as `standing` is, for the pad test, and only where no view saw through.
+        unseen: prior.as_ref().map(|m| {
+            let mut seen = std::collections::HashSet::new();
+            let thin: Vec<Vec3> = m
+                .iter()
+                .copied()
+                .filter(|&p| {
+                    let v = (p / 0.003).floor();
+                    seen.insert((v.x as i32, v.y as i32, v.z as i32))
+                })
+                .filter(|&p| !obs.seen_free(p, 0.003))
+                .collect();
+            let index = PointIndex::new(&thin, 0.02);
+            (thin, index)
         }),
         sensor,
         spec,
@@ -562,10 +633,10 @@ pub fn candidates(
         })
         .collect();
     tracing::debug!(?shapes, "object shapes");
-    // Objects wider than the opening across the table and taller than it cannot be
+    // Objects far wider than the opening across the table and taller than it cannot be
     // closed on from any side (what one view shows of an object is a lower bound of its
-    // size): refused without a search, whose poses would only reach into their unseen
-    // back. The price: a wide pot is refused though its rim could be pinched.
+    // size): refused without a search. Those a little wider are searched for a narrower
+    // part (a ball's cap, a mug's handle).
     let chosen: Vec<usize> = chosen
         .into_iter()
         .filter(|&c| !shapes[c].too_wide(gripper.max_opening_m + params.too_wide_margin_m))
@@ -658,6 +729,8 @@ struct World<'a> {
     /// `heights` with each object also mirrored through the vertical axis of its top
     /// ([`mirrored`]): for the grid test's unknown cells only.
     completed: Option<Heights>,
+    /// The mirrored points alone and their index, for the pad test of the unseen side.
+    unseen: Option<(Vec<Vec3>, PointIndex)>,
     sensor: Vec3,
     spec: &'a graspmatch_core::GridSpec,
     gripper: &'a Gripper,
@@ -707,6 +780,10 @@ impl World<'_> {
             min_closing: self.params.min_closing_points,
             clearance_m: search.table_clearance_m,
             pad_margin_m: self.params.pad_margin_m,
+            unseen: self
+                .unseen
+                .as_ref()
+                .map(|(pts, idx)| (&pts[..], idx, self.params.unseen_clearance_m)),
         };
         let batch = 256;
         let mut cursor = 0;

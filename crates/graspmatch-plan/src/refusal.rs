@@ -208,8 +208,9 @@ impl ObjectShape {
 
 /// The refusal of cluster `cluster` of shape `shape` after `tally`; `best_score` is the
 /// best score of its candidates when it had some, all below the planner's least score;
-/// `too_wide_margin_m` is added to the gripper's opening for the too-wide test (the
-/// planner's [`crate::PlanParams::too_wide_margin_m`]).
+/// `too_wide_margin_m` is the planner's [`crate::PlanParams::too_wide_margin_m`]: an object
+/// wider and taller than the opening plus it (plus nothing when it is positive) is refused
+/// as too wide.
 pub fn refuse(
     cluster: usize,
     shape: &ObjectShape,
@@ -220,12 +221,15 @@ pub fn refuse(
     best_score: Option<(f64, f64)>,
 ) -> Refusal {
     let opening = gripper.max_opening_m;
+    // Wider than the opening and given no grasp: too wide, whether refused before the
+    // search (by more than a positive margin) or after it found no pinch that clears it.
+    let margin_m = too_wide_margin_m.min(0.0);
     let reason = match (shape.width_m, shape.height_m, best_score) {
-        (Some(w), Some(h), _) if shape.too_wide(opening + too_wide_margin_m) => Reason::TooWide {
+        (Some(w), Some(h), _) if shape.too_wide(opening + margin_m) => Reason::TooWide {
             width_m: w,
             height_m: h,
             opening_m: opening,
-            margin_m: too_wide_margin_m,
+            margin_m,
         },
         (_, Some(h), _) if h < clearance_m + 0.002 => Reason::TooFlat {
             height_m: h,
@@ -262,17 +266,27 @@ mod tests {
         let t = Tally::default();
         let r = |s: ObjectShape, best| refuse(0, &s, &g, 0.0, 0.003, t, best).reason;
         assert!(matches!(r(shape(0.12, 0.12), None), Reason::TooWide { .. }));
-        // Within the margin of the opening (8.3 cm): refused with the default margin, not
+        // Within a negative margin of the opening (8.3 cm): refused as too wide, not
         // without one; the reason says what was kept.
         let near = shape(0.081, 0.09);
-        let margin = crate::PlanParams::default().too_wide_margin_m;
-        assert!(margin < 0.0);
-        let refused = refuse(0, &near, &g, margin, 0.003, t, None);
+        let refused = refuse(0, &near, &g, -0.003, 0.003, t, None);
         assert!(matches!(refused.reason, Reason::TooWide { .. }));
         assert!(refused.to_string().contains("less 0.3 cm"), "{refused}");
         assert!(matches!(r(near, None), Reason::EveryPoseFails));
         assert!(matches!(
-            refuse(0, &shape(0.078, 0.09), &g, margin, 0.003, t, None).reason,
+            refuse(0, &shape(0.078, 0.09), &g, -0.003, 0.003, t, None).reason,
+            Reason::EveryPoseFails
+        ));
+        // A positive margin (the default: wider objects are searched for a part to pinch)
+        // still calls an object wider than the opening that got no grasp too wide, and
+        // says nothing of a margin.
+        let margin = crate::PlanParams::default().too_wide_margin_m;
+        assert!(margin > 0.0);
+        let wide = refuse(0, &shape(0.09, 0.09), &g, margin, 0.003, t, None);
+        assert!(matches!(wide.reason, Reason::TooWide { .. }), "{wide}");
+        assert!(!wide.to_string().contains("less"), "{wide}");
+        assert!(matches!(
+            refuse(0, &shape(0.08, 0.09), &g, margin, 0.003, t, None).reason,
             Reason::EveryPoseFails
         ));
         // Wide but low (a plate) or narrow but tall (a bottle) is not too wide.

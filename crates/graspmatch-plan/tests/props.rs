@@ -57,8 +57,10 @@ proptest! {
 
     /// The point test of a pose, which skips the index's buckets that cannot reach a
     /// gripper box, judges every pose as the plain definition does over every point: a
-    /// point more than 2 mm inside a finger or the palm, or in the closing region within the
-    /// pad margin of a pad, rejects it; else too few points in the closing region do.
+    /// point more than 2 mm inside a finger or the palm, or in the closing region or a pad's
+    /// outer 2 mm within the pad margin of a pad, rejects it; else too few points in the
+    /// closing region do; else a point of the unseen side's shape prior within its
+    /// clearance of a finger or the palm does.
     #[test]
     fn the_point_test_equals_its_definition_over_every_point(
         cloud in prop::collection::vec(prop::array::uniform3(-0.1f32..0.1), 0..400),
@@ -69,10 +71,19 @@ proptest! {
         min_closing in 0usize..12,
         pad_margin_m in 0.0f32..0.006,
         cell in prop_oneof![Just(0.02f32), 0.005f32..0.05],
+        prior in prop::option::of((
+            prop::collection::vec(prop::array::uniform3(-0.1f32..0.1), 0..200),
+            0.0f32..0.008,
+        )),
     ) {
         let gripper = Gripper::pr2();
         let points: Vec<Vec3> = cloud.iter().map(|&p| Vec3::from(p)).collect();
         let index = PointIndex::new(&points, cell);
+        let prior_points: Vec<Vec3> = prior
+            .as_ref()
+            .map(|(pts, _)| pts.iter().map(|&p| Vec3::from(p)).collect())
+            .unwrap_or_default();
+        let prior_index = PointIndex::new(&prior_points, cell);
         let corners = body_corners(&gripper);
         let test = PointTest {
             points: &points,
@@ -83,6 +94,7 @@ proptest! {
             min_closing,
             clearance_m: 0.0,
             pad_margin_m,
+            unseen: prior.as_ref().map(|&(_, m)| (&prior_points[..], &prior_index, m)),
         };
         let x = (Quat::from_rotation_z(yaw) * Quat::from_rotation_y(tilt) * -Vec3::Z).normalize();
         let y = Quat::from_axis_angle(x, roll) * x.any_orthonormal_vector();
@@ -98,15 +110,29 @@ proptest! {
             let p = pose.inverse_transform_point(w);
             if within(&boxes.fingers[0], p) || within(&boxes.fingers[1], p) || within(&boxes.palm, p) {
                 hit = true;
-            } else if boxes.closing_region.contains(p.to_array()) {
-                hit |= p.y.abs() > boxes.closing_region.max[1] - pad_margin_m;
-                inside += 1;
+            } else {
+                // The closing region, and the pads' 2 mm layers the line above lets pass.
+                let r = boxes.closing_region;
+                let in_xz = [0, 2].iter().all(|&a| p[a] >= r.min[a] && p[a] <= r.max[a]);
+                let at_pads = in_xz && p.y.abs() <= r.max[1] + 0.002;
+                hit |= at_pads && p.y.abs() > r.max[1] - pad_margin_m;
+                inside += usize::from(r.contains(p.to_array()));
             }
         }
+        // A prior point within the clearance of a finger or the palm.
+        let near_prior = prior.as_ref().is_some_and(|&(_, m)| {
+            let clear = [boxes.fingers[0], boxes.fingers[1], boxes.palm].map(|b| b.grown(m));
+            prior_points.iter().any(|&w| {
+                let p = pose.inverse_transform_point(w).to_array();
+                clear.iter().any(|b| b.contains(p))
+            })
+        });
         let want = if hit {
             Some(Reject::HitsPoints)
         } else if inside < min_closing {
             Some(Reject::Empty)
+        } else if near_prior {
+            Some(Reject::Hidden)
         } else {
             None
         };

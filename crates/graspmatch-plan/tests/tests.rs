@@ -202,6 +202,54 @@ fn hybrid_ranking_orders_by_the_mean_of_both_scores() {
     );
 }
 
+#[test]
+fn a_ball_a_little_wider_than_the_opening_is_grasped_clear_of_its_unseen_side() {
+    // An 8.7 cm ball and the 8.3 cm opening: one view measures it narrower than it is, so
+    // grasps that only clear what was seen and its mirror image graze the true ball; the
+    // clearance from the unseen side keeps them to its cap, clear of it.
+    let spec = GridSpec::zhang2011();
+    let db = database(&spec);
+    let gripper = Gripper::pr2();
+    let matcher = Matcher::new(db.view(), MatchConfig::relaxed(), &gripper).expect("matcher");
+    let ball = Mesh::sphere(0.0435, 4).translated(Vec3::new(0.0, 0.0, 0.0435));
+    let sim = SimScene::new(std::slice::from_ref(&ball), Some(0.0)).expect("sim");
+    let mut grasps = 0;
+    for (k, eye) in [Vec3::new(0.5, -0.25, 0.45), Vec3::new(-0.3, 0.45, 0.5)]
+        .into_iter()
+        .enumerate()
+    {
+        let obs = view_of(&ball, eye, k as u64);
+        for (clearance, want_clear) in [
+            (0.0, false),
+            (PlanParams::default().unseen_clearance_m, true),
+        ] {
+            let params = PlanParams {
+                candidates: 200,
+                top_k: 5,
+                unseen_clearance_m: clearance,
+                ..PlanParams::default()
+            };
+            let Ok(result) = plan(&obs, &matcher, &gripper, &params) else {
+                continue;
+            };
+            let touching = result
+                .grasps
+                .iter()
+                .filter(|g| sim.scene().gripper_collides(&gripper, &g.pose))
+                .count();
+            eprintln!(
+                "view {k}, clearance {clearance}: {} grasps, {touching} touching",
+                result.grasps.len()
+            );
+            if want_clear {
+                grasps += result.grasps.len();
+                assert_eq!(touching, 0, "view {k}: grasps touch the true ball");
+            }
+        }
+    }
+    assert!(grasps > 0, "the ball got no grasp from either view");
+}
+
 /// One noisy view of `mesh` (world frame) on the table `z = 0`.
 fn view_of(mesh: &Mesh, eye: Vec3, seed: u64) -> Observations {
     let sim = SimScene::new(std::slice::from_ref(mesh), Some(0.0)).expect("sim");
@@ -227,8 +275,9 @@ fn a_flat_bar_and_a_small_cube_get_grasps_that_hold_and_a_wide_ball_is_refused()
     let db = database_of(&meshes, &spec);
     let gripper = Gripper::pr2();
     let matcher = Matcher::new(db.view(), MatchConfig::relaxed(), &gripper).expect("matcher");
+    // The default candidate count: the first grasp of a smaller sample is the best of
+    // fewer, and 150 put a diagonal pinch of the bar's end first.
     let params = PlanParams {
-        candidates: 150,
         top_k: 3,
         ..PlanParams::default()
     };

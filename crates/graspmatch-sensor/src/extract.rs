@@ -170,6 +170,53 @@ impl Observations {
         self.views.iter().flat_map(|v| v.points.iter().copied())
     }
 
+    /// Whether some view's line of sight passed world point `p` at least `margin_m` before
+    /// its return there: `p` was seen to be free (the single-point form of the empty cells
+    /// of [`extract`](Self::extract)).
+    pub fn seen_free(&self, p: Vec3, margin_m: f32) -> bool {
+        self.views.iter().any(|v| match &v.projector {
+            Projector::Pinhole {
+                image,
+                camera_from_world,
+            } => {
+                let c = camera_from_world.transform_point(p);
+                let intr = image.intrinsics;
+                if c.z.is_nan() || c.z <= 0.0 {
+                    return false;
+                }
+                let u = intr.fx * c.x / c.z + intr.cx;
+                let w = intr.fy * c.y / c.z + intr.cy;
+                if !(u >= 0.0 && w >= 0.0 && u < intr.width as f32 && w < intr.height as f32) {
+                    return false;
+                }
+                let at = w as usize * intr.width as usize + u as usize;
+                let d = image.depth_m.get(at).copied().unwrap_or(0.0);
+                d > 0.0 && c.z < d - margin_m
+            }
+            Projector::Spherical {
+                basis,
+                az0,
+                el0,
+                width,
+                height,
+                range_m,
+            } => {
+                let q = *basis * (p - v.origin);
+                let res = CLOUD_ANGULAR_RESOLUTION_RAD;
+                let a = (q.y.atan2(q.x) - az0) / res;
+                let e = (q.z.atan2(q.x.hypot(q.y)) - el0) / res;
+                if !(a >= 0.0 && e >= 0.0 && (a as usize) < *width && (e as usize) < *height) {
+                    return false;
+                }
+                let r = range_m
+                    .get(e as usize * width + a as usize)
+                    .copied()
+                    .unwrap_or(0.0);
+                r > 0.0 && q.length() < r - margin_m
+            }
+        })
+    }
+
     /// The finest grid of `spec` around the gripper at `world_from_gripper` (fast path).
     pub fn extract(&self, world_from_gripper: &Pose, spec: &GridSpec) -> TriGrid {
         let n = spec.finest();

@@ -580,3 +580,65 @@ fn write_png(path: &std::path::Path, color: png::ColorType, depth: png::BitDepth
     w.write_image_data(data).expect("data");
     w.finish().expect("finish");
 }
+
+#[test]
+fn a_point_is_seen_free_where_the_grid_cell_around_it_is_empty() {
+    let spec = GridSpec::zhang2011();
+    let eye = Vec3::new(0.55, -0.25, 0.45);
+    let view = scan(NoiseModel::none(), eye);
+    let View::Depth {
+        image,
+        world_from_camera,
+    } = view.clone()
+    else {
+        unreachable!()
+    };
+    let points: Vec<Vec3> = (0..image.intrinsics.height)
+        .flat_map(|v| (0..image.intrinsics.width).map(move |u| (u, v)))
+        .filter_map(|(u, v)| image.point(u, v))
+        .map(|p| world_from_camera.transform_point(p))
+        .collect();
+    let cloud = View::Cloud {
+        points,
+        origin: world_from_camera.translation,
+    };
+    for (name, view) in [("depth", view), ("cloud", cloud)] {
+        let obs = Observations::new(vec![view]).expect("obs");
+        // Between the camera and the box, behind the box, and out of the camera's view.
+        let front = Vec3::new(0.0, 0.0, 0.05).lerp(eye, 0.3);
+        assert!(obs.seen_free(front, 0.003), "{name}: in front of the box");
+        assert!(
+            !obs.seen_free(Vec3::new(-0.01, 0.01, 0.05), 0.003),
+            "{name}: inside it"
+        );
+        assert!(
+            !obs.seen_free(Vec3::new(-0.05, 0.06, 0.03), 0.003),
+            "{name}: behind it"
+        );
+        assert!(!obs.seen_free(-eye, 0.003), "{name}: behind the camera");
+        // Every cell centre of a grid: free exactly where the grid says empty, but for
+        // rounding at the edges of pixels (the grid's test runs on running sums).
+        let pose = grasp();
+        let g = obs.extract(&pose, &spec);
+        let n = spec.finest();
+        let cell = spec.cell_size_m(0);
+        let (mut same, mut all) = (0usize, 0usize);
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    let c = g.get(i, j, k);
+                    if c == Cell::Occupied {
+                        continue;
+                    }
+                    let local = Vec3::new(i as f32, j as f32, k as f32) * cell
+                        + Vec3::splat(0.5 * cell - 0.5 * spec.side_m());
+                    let free = obs.seen_free(pose.transform_point(local), cell);
+                    same += usize::from(free == (c == Cell::Empty));
+                    all += 1;
+                }
+            }
+        }
+        let rate = same as f64 / all as f64;
+        assert!(rate > 0.99, "{name}: agree on {rate:.4} of {all} cells");
+    }
+}
