@@ -3,7 +3,8 @@
 //! Every figure comes from one run on this machine: the fast pruned matcher on one thread
 //! and on all, the exhaustive scan, the plain reference matcher (for the speed-up) and a
 //! streaming read of a large buffer (the machine's memory read bandwidth, for comparison
-//! with the exhaustive scan rate).
+//! with the exhaustive scan rate; both the best of three passes, so that a pause of the
+//! machine in one pass weighs on neither).
 
 use std::time::Instant;
 
@@ -275,9 +276,18 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
     if eq.is_empty() {
         eq = queries[..1].to_vec();
     }
-    let t = Instant::now();
-    let exhaustive = all.install(|| matcher.evaluate_many(&eq, MatchMode::Exhaustive))?;
-    let ex_s = t.elapsed().as_secs_f64();
+    // Best of three, as the read bandwidth it is compared with is.
+    let mut ex_s = f64::INFINITY;
+    let mut exhaustive = Vec::new();
+    for _ in 0..3 {
+        let t = Instant::now();
+        let run = all.install(|| matcher.evaluate_many(&eq, MatchMode::Exhaustive))?;
+        ex_s = ex_s.min(t.elapsed().as_secs_f64());
+        if !exhaustive.is_empty() && run != exhaustive {
+            bail!("internal error: a second exhaustive scan gave other results");
+        }
+        exhaustive = run;
+    }
     let found = all.install(|| indexed.evaluate_many(&eq, MatchMode::Pruned))?;
     let (mut hit, mut want) = (0usize, 0usize);
     for (x, p) in exhaustive.iter().zip(&found) {
