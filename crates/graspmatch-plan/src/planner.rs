@@ -535,16 +535,12 @@ pub fn candidates(
     // Collision checks look at what stands on the table: the table itself is the plane
     // test's, and there are far more of its points. One point per 3 mm voxel is plenty at
     // the gripper's scale.
-    let mut seen = std::collections::HashSet::new();
-    let standing: Vec<Vec3> = points
-        .iter()
-        .copied()
-        .filter(|&p| plane.is_none_or(|pl| pl.distance(p) > band))
-        .filter(|&p| {
-            let v = (p / 0.003).floor();
-            seen.insert((v.x as i32, v.y as i32, v.z as i32))
-        })
-        .collect();
+    let standing: Vec<Vec3> = thinned(
+        points
+            .iter()
+            .copied()
+            .filter(|&p| plane.is_none_or(|pl| pl.distance(p) > band)),
+    );
     // The shape prior for the unseen side of every object.
     let prior: Option<Vec<Vec3>> = plane.map(|pl| {
         objs.iter()
@@ -570,14 +566,8 @@ pub fn candidates(
         }),
         // Thinned as `standing` is, for the pad test, and only where no view saw through.
         unseen: prior.as_ref().map(|m| {
-            let mut seen = std::collections::HashSet::new();
-            let thin: Vec<Vec3> = m
-                .iter()
-                .copied()
-                .filter(|&p| {
-                    let v = (p / 0.003).floor();
-                    seen.insert((v.x as i32, v.y as i32, v.z as i32))
-                })
+            let thin: Vec<Vec3> = thinned(m.iter().copied())
+                .into_iter()
                 .filter(|&p| !obs.seen_free(p, 0.003))
                 .collect();
             let index = PointIndex::new(&thin, 0.02);
@@ -884,6 +874,18 @@ impl World<'_> {
         }
         Ok(())
     }
+}
+
+/// The first of `points` in each 3 mm voxel: plenty at the gripper's scale, for the point
+/// tests.
+fn thinned(points: impl Iterator<Item = Vec3>) -> Vec<Vec3> {
+    let mut seen = std::collections::HashSet::new();
+    points
+        .filter(|&p| {
+            let v = (p / 0.003).floor();
+            seen.insert((v.x as i32, v.y as i32, v.z as i32))
+        })
+        .collect()
 }
 
 /// `pts` (one object) reflected through the vertical axis of its top (the mean of its

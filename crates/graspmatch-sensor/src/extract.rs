@@ -202,16 +202,7 @@ impl Observations {
                 range_m,
             } => {
                 let q = *basis * (p - v.origin);
-                let res = CLOUD_ANGULAR_RESOLUTION_RAD;
-                let a = (q.y.atan2(q.x) - az0) / res;
-                let e = (q.z.atan2(q.x.hypot(q.y)) - el0) / res;
-                if !(a >= 0.0 && e >= 0.0 && (a as usize) < *width && (e as usize) < *height) {
-                    return false;
-                }
-                let r = range_m
-                    .get(e as usize * width + a as usize)
-                    .copied()
-                    .unwrap_or(0.0);
+                let r = spherical_range(q, (*az0, *el0), (*width, *height), range_m);
                 r > 0.0 && q.length() < r - margin_m
             }
         })
@@ -462,19 +453,14 @@ fn free_cells(
         } => {
             let base = *basis * (base_w - v.origin);
             let (cx, cy, cz) = (*basis * dx, *basis * dy, *basis * dz);
-            let res = CLOUD_ANGULAR_RESOLUTION_RAD;
             let mut idx = 0;
             for k in 0..n {
                 for j in 0..n {
                     let mut p = base + cy * j as f32 + cz * k as f32;
                     for _ in 0..n {
-                        let a = (p.y.atan2(p.x) - az0) / res;
-                        let e = (p.z.atan2(p.x.hypot(p.y)) - el0) / res;
-                        if a >= 0.0 && e >= 0.0 && (a as usize) < *width && (e as usize) < *height {
-                            let r = range_m[e as usize * width + a as usize];
-                            if r > 0.0 && p.length() < r - margin {
-                                empty[idx / 64] |= 1 << (idx % 64);
-                            }
+                        let r = spherical_range(p, (*az0, *el0), (*width, *height), range_m);
+                        if r > 0.0 && p.length() < r - margin {
+                            empty[idx / 64] |= 1 << (idx % 64);
                         }
                         p += cx;
                         idx += 1;
@@ -482,6 +468,24 @@ fn free_cells(
                 }
             }
         }
+    }
+}
+
+/// The range a spherical range image holds towards `q` (the range image's frame, relative to
+/// its origin), metres; 0 outside the image or where it has no return. `start` is its first
+/// pixel's (azimuth, elevation), radians; `size` its (width, height), pixels.
+#[inline]
+fn spherical_range(q: Vec3, start: (f32, f32), size: (usize, usize), range_m: &[f32]) -> f32 {
+    let res = CLOUD_ANGULAR_RESOLUTION_RAD;
+    let a = (q.y.atan2(q.x) - start.0) / res;
+    let e = (q.z.atan2(q.x.hypot(q.y)) - start.1) / res;
+    if a >= 0.0 && e >= 0.0 && (a as usize) < size.0 && (e as usize) < size.1 {
+        range_m
+            .get(e as usize * size.0 + a as usize)
+            .copied()
+            .unwrap_or(0.0)
+    } else {
+        0.0
     }
 }
 
