@@ -172,9 +172,10 @@ pub struct Trial {
     #[serde(default)]
     pub holding: Holding,
     /// The mean matching score (whole database) at the grasp's nearby poses
-    /// ([`graspmatch_core::Feature::NearbyMatching`]; reports before it: 0).
-    #[serde(default)]
-    pub nearby_matching: f64,
+    /// ([`graspmatch_core::Feature::NearbyMatching`]), when the scenes held their grids
+    /// (for a calibration that reads it, or to fit one); reports before it: 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nearby_matching: Option<f64>,
 }
 
 impl Trial {
@@ -183,10 +184,11 @@ impl Trial {
         self.held >= 0.5
     }
 
-    /// Its calibration features (its scores against the whole database).
+    /// Its calibration features (its scores against the whole database; a nearby score not
+    /// measured is 0).
     pub fn features(&self) -> graspmatch_core::Features {
         graspmatch_core::Features {
-            nearby_matching: self.nearby_matching,
+            nearby_matching: self.nearby_matching.unwrap_or(0.0),
             ..self
                 .holding
                 .features(self.full().matching, self.baseline, self.known_fraction)
@@ -411,7 +413,10 @@ fn pose_key(t: [f32; 3], q: [f32; 4]) -> [u32; 7] {
 /// Makes the benchmark's scenes: every test object of `objects` on the table,
 /// `params.views` noisy views each, the query grasps of each view (planner, perturbed,
 /// random) with their grids on `spec` and their physics outcome on the true mesh (from
-/// `truth` where it knows the grasp). `progress` is called once per scene done.
+/// `truth` where it knows the grasp), and with `nearby` the grids at each grasp's nearby
+/// poses too (eight more extractions a grasp, and eight more matches when scored).
+/// `progress` is called once per scene done.
+#[allow(clippy::too_many_arguments)]
 pub fn collect_scenes(
     spec: &graspmatch_core::GridSpec,
     gripper: &Gripper,
@@ -419,8 +424,10 @@ pub fn collect_scenes(
     physics: &PhysicsParams,
     params: &GeneralisationParams,
     truth: Option<&KnownTruth>,
+    nearby: bool,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Scenes, ExperimentError> {
+    let with_nearby = nearby;
     let baseline = Baseline::new(spec, gripper);
     let mut out = Scenes::default();
     let mut scene = 0u32;
@@ -489,10 +496,14 @@ pub fn collect_scenes(
                     let known = grid.known_fraction();
                     let holding = holding_scene.holding(&pose, gripper);
                     let pyramid = Pyramid::from_finest(spec, grid)?;
-                    let nearby = graspmatch_plan::nearby::nearby_poses(&pose)
-                        .iter()
-                        .map(|p| Pyramid::from_finest(spec, obs.extract(p, spec)))
-                        .collect::<Result<Vec<_>, _>>()?;
+                    let nearby = if with_nearby {
+                        graspmatch_plan::nearby::nearby_poses(&pose)
+                            .iter()
+                            .map(|p| Pyramid::from_finest(spec, obs.extract(p, spec)))
+                            .collect::<Result<Vec<_>, _>>()?
+                    } else {
+                        Vec::new()
+                    };
                     let (held, ran) = match truth.and_then(|t| t.get(scene, &pose)) {
                         Some(known) => known,
                         None => {
@@ -609,20 +620,21 @@ pub fn score_scenes(
                     })
                 })
                 .collect::<Result<Vec<_>, ExperimentError>>()?;
-            // The nearby score against the whole database only (what the calibration reads).
+            // The nearby score against the whole database only (what the calibration reads),
+            // when the scenes hold the nearby grids.
             let nearby_matching = match matchers.last() {
-                Some(m) => {
+                Some(m) if !q.nearby.is_empty() => {
                     let left_out = q
                         .held_out
                         .and_then(|h| placement.last().and_then(|a| a.get(h).cloned().flatten()))
                         .unwrap_or(0..0);
-                    graspmatch_plan::nearby::mean_score(m, &q.nearby, left_out)?
+                    Some(graspmatch_plan::nearby::mean_score(m, &q.nearby, left_out)?)
                 }
-                None => 0.0,
+                _ => None,
             };
             let calibrated = calibration.zip(scores.last()).map(|(c, s)| {
                 c.probability(&graspmatch_core::Features {
-                    nearby_matching,
+                    nearby_matching: nearby_matching.unwrap_or(0.0),
                     ..q.holding.features(s.matching, q.baseline, q.known_fraction)
                 })
             });
@@ -670,7 +682,10 @@ pub fn generalisation(
 ) -> Result<Outcome, ExperimentError> {
     let spec = db.metadata().spec.clone();
     let gripper: Gripper = db.metadata().gripper.clone();
-    let scenes = collect_scenes(&spec, &gripper, objects, physics, params, truth, progress)?;
+    let nearby = calibration.is_some_and(|c| c.needs_nearby());
+    let scenes = collect_scenes(
+        &spec, &gripper, objects, physics, params, truth, nearby, progress,
+    )?;
     score_scenes(
         db,
         labels,
@@ -1091,7 +1106,7 @@ mod tests {
             known_fraction: 0.5,
             calibrated: None,
             holding: Holding::default(),
-            nearby_matching: score,
+            nearby_matching: Some(score),
             scores: vec![GraspScore {
                 db_objects: 1,
                 matching: score,

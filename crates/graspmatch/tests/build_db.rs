@@ -817,6 +817,8 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
         let held = t["held"].as_f64().expect("held");
         assert!((0.0..=1.0).contains(&held));
         assert_eq!(t["scores"].as_array().map(Vec::len), Some(2));
+        // No calibration reads the score at nearby poses: it is not measured.
+        assert!(t.get("nearby_matching").is_none(), "{t}");
     }
     let md = std::fs::read_to_string(out.join("generalisation.md")).expect("md");
     assert!(
@@ -1050,6 +1052,11 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
     let first: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("generalisation.json")).expect("report"))
             .expect("json");
+    // Its calibration reads the score at nearby poses: every grasp has it.
+    for t in first["trials"].as_array().expect("trials") {
+        let n = t["nearby_matching"].as_f64().expect("nearby");
+        assert!((0.0..=1.0).contains(&n), "{t}");
+    }
     let again = dir("generalisation-again");
     let o = graspmatch(&[
         "experiment",

@@ -43,13 +43,15 @@ impl Default for SceneRequest {
 
 /// The benchmark's scenes of the meshes `paths` for `db`: meshes checked by digest against
 /// the database's sources (`held` says which way), scanned and tried in physics (skipping
-/// the grasps `truth` knows), not yet matched; with the benchmark's parameters.
+/// the grasps `truth` knows), not yet matched; with the benchmark's parameters, and with
+/// `nearby` the grids at each grasp's nearby poses.
 pub fn collect_scenes(
     db: &Database,
     paths: &[PathBuf],
     held: Held,
     req: &SceneRequest,
     truth: Option<&KnownTruth>,
+    nearby: bool,
     progress: &dyn Progress,
 ) -> Result<Scenes, ExperimentError> {
     req.physics.validate()?;
@@ -63,6 +65,7 @@ pub fn collect_scenes(
         &req.physics,
         params,
         truth,
+        nearby,
         &|| progress.step(Stage::Scenes, None),
     );
     progress.end(Stage::Scenes);
@@ -83,7 +86,8 @@ pub fn benchmark_scenes(
     progress: &dyn Progress,
 ) -> Result<Outcome, ExperimentError> {
     let config = req.setting.config_for(db)?;
-    let scenes = collect_scenes(db, paths, held, req, truth, progress)?;
+    let nearby = calibration.is_some_and(|c| c.needs_nearby());
+    let scenes = collect_scenes(db, paths, held, req, truth, nearby, progress)?;
     crate::generalisation::score_scenes(
         db,
         req.setting.labels,

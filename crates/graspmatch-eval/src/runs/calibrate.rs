@@ -70,6 +70,8 @@ pub fn calibrate(
         Held::MustBeHeld,
         &req.scenes,
         truth.as_ref(),
+        // The model it fits reads the nearby score.
+        true,
         progress,
     )?;
     let tuning = if req.tune {
