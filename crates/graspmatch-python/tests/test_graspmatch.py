@@ -103,11 +103,15 @@ def test_evaluate_equals_the_cli(scene):
             assert np.isnan(got["nearby_matching"][i])
         assert got["status"][i] == w["status"]
         assert got["neighbours"][i] == w["neighbours"]
-    # The same grasps as matrices, and the database given by path.
+    # The same grasps as matrices, and the database given by path. A matrix's rounding moves
+    # a pose by about 1e-7 m, which can move an observed point into the next cell of a grid
+    # (a grasp of the planner's lies where that changes its score by 5e-4): most scores are
+    # equal, none far off (a transposed rotation would change them all).
     again = graspmatch.Evaluator(str(scene / "db.gmdb")).evaluate(
         matrices(rows), points=points, viewpoint=viewpoint
     )
-    np.testing.assert_allclose(again["score"], got["score"], atol=1e-6)
+    np.testing.assert_allclose(again["score"], got["score"], atol=2e-3)
+    assert np.sum(np.abs(again["score"] - got["score"]) < 1e-9) >= len(rows) - 1
 
 
 def test_plan_equals_the_cli(scene):
