@@ -413,7 +413,7 @@ fn pose_key(t: [f32; 3], q: [f32; 4]) -> [u32; 7] {
 /// Makes the benchmark's scenes: every test object of `objects` on the table,
 /// `params.views` noisy views each, the query grasps of each view (planner, perturbed,
 /// random) with their grids on `spec` and their physics outcome on the true mesh (from
-/// `truth` where it knows the grasp), and with `nearby` the grids at each grasp's nearby
+/// `truth` where it knows the grasp), and with `with_nearby` the grids at each grasp's nearby
 /// poses too (eight more extractions a grasp, and eight more matches when scored).
 /// `progress` is called once per scene done.
 #[allow(clippy::too_many_arguments)]
@@ -424,10 +424,9 @@ pub fn collect_scenes(
     physics: &PhysicsParams,
     params: &GeneralisationParams,
     truth: Option<&KnownTruth>,
-    nearby: bool,
+    with_nearby: bool,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Scenes, ExperimentError> {
-    let with_nearby = nearby;
     let baseline = Baseline::new(spec, gripper);
     let mut out = Scenes::default();
     let mut scene = 0u32;

@@ -564,7 +564,8 @@ pub fn candidates(
             all.extend_from_slice(m);
             Heights::new(pl, &all)
         }),
-        // Thinned as `standing` is, for the pad test, and only where no view saw through.
+        // Thinned as `standing` is, for the point test's clearance, and only where no view
+        // saw through.
         unseen: prior.as_ref().map(|m| {
             let thin: Vec<Vec3> = thinned(m.iter().copied())
                 .into_iter()
@@ -719,7 +720,8 @@ struct World<'a> {
     /// `heights` with each object also mirrored through the vertical axis of its top
     /// ([`mirrored`]): for the grid test's unknown cells only.
     completed: Option<Heights>,
-    /// The mirrored points alone and their index, for the pad test of the unseen side.
+    /// The mirrored points alone where no view saw through them, thinned, and their index:
+    /// what the gripper keeps [`PlanParams::unseen_clearance_m`] from.
     unseen: Option<(Vec<Vec3>, PointIndex)>,
     sensor: Vec3,
     spec: &'a graspmatch_core::GridSpec,
