@@ -42,6 +42,14 @@ pub enum Feature {
     /// axis and [`NEARBY_SIGMA_DEG`] about a random axis), in [0, 1]
     /// (`graspmatch_plan::nearby`).
     NearbyMatching,
+    /// How squarely the observed surface faces the pads where they first touch it: the mean
+    /// `|surface normal · closing axis|` over a side's contact points, the better side's, in
+    /// [0, 1] (`graspmatch_plan::holding`).
+    ContactAlignment,
+    /// The observed extent of the grasped object across the closing axis inside the closing
+    /// region, as a share of the opening, in [0, 1] (`graspmatch_plan::holding`): a pinch
+    /// at the opening's limit leaves the pads no travel to squeeze.
+    ObservedWidth,
 }
 
 /// Poses around a grasp whose graspable feature scores [`Feature::NearbyMatching`] averages.
@@ -54,6 +62,19 @@ pub const NEARBY_SIGMA_M: f32 = 0.003;
 pub const NEARBY_SIGMA_DEG: f32 = 3.0;
 
 impl Feature {
+    /// Every feature, in the order of [`Features`]' fields.
+    pub const ALL: [Feature; 9] = [
+        Feature::Matching,
+        Feature::Baseline,
+        Feature::KnownFraction,
+        Feature::LeverArm,
+        Feature::ObjectHeight,
+        Feature::ClosingUp,
+        Feature::NearbyMatching,
+        Feature::ContactAlignment,
+        Feature::ObservedWidth,
+    ];
+
     /// Its name in a model's formula (and in files: the serde name).
     pub fn name(self) -> &'static str {
         match self {
@@ -64,6 +85,8 @@ impl Feature {
             Feature::ObjectHeight => "object_height",
             Feature::ClosingUp => "closing_up",
             Feature::NearbyMatching => "nearby_matching",
+            Feature::ContactAlignment => "contact_alignment",
+            Feature::ObservedWidth => "observed_width",
         }
     }
 
@@ -72,7 +95,11 @@ impl Feature {
     pub fn needs_scene(self) -> bool {
         matches!(
             self,
-            Feature::LeverArm | Feature::ObjectHeight | Feature::ClosingUp
+            Feature::LeverArm
+                | Feature::ObjectHeight
+                | Feature::ClosingUp
+                | Feature::ContactAlignment
+                | Feature::ObservedWidth
         )
     }
 }
@@ -97,6 +124,11 @@ pub struct Features {
     /// The mean graspable feature score at poses around the grasp, in [0, 1] (0 when not
     /// measured).
     pub nearby_matching: f64,
+    /// The contacts' alignment with the closing axis, in [0, 1] (0 when not measured).
+    pub contact_alignment: f64,
+    /// The observed width across the closing axis as a share of the opening, in [0, 1] (0
+    /// when not measured).
+    pub observed_width: f64,
 }
 
 impl Features {
@@ -110,6 +142,8 @@ impl Features {
             Feature::ObjectHeight => 10.0 * self.object_height_m,
             Feature::ClosingUp => self.closing_up,
             Feature::NearbyMatching => self.nearby_matching,
+            Feature::ContactAlignment => self.contact_alignment,
+            Feature::ObservedWidth => self.observed_width,
         }
     }
 }
@@ -126,9 +160,10 @@ pub struct Calibration {
     pub bias: f64,
     /// Grasps it was fitted on.
     pub fitted_on: usize,
-    /// When the model reads [`Feature::NearbyMatching`]: the same fit without it, which a
-    /// planner ranks its many candidates by before it measures the feature on the few it
-    /// returns.
+    /// When the model reads [`Feature::NearbyMatching`]: a fit without it, which a planner
+    /// ranks its many candidates by before it measures the feature on the few it returns
+    /// (`db calibrate` also leaves out of it the features a search over candidates
+    /// exploits: `graspmatch_eval::generalisation::NOT_SCREENED`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub screen: Option<Box<Calibration>>,
 }
@@ -379,15 +414,7 @@ mod tests {
             new.to_string(),
             "sigmoid(-2.000 + 5.000 matching - 2.000 lever_arm)"
         );
-        for f in [
-            Feature::Matching,
-            Feature::Baseline,
-            Feature::KnownFraction,
-            Feature::LeverArm,
-            Feature::ObjectHeight,
-            Feature::ClosingUp,
-            Feature::NearbyMatching,
-        ] {
+        for f in Feature::ALL {
             let text = toml::to_string(&Calibration {
                 features: vec![f],
                 ..new.clone()
@@ -433,9 +460,9 @@ mod tests {
         /// one of the ends reaches it, whatever the sign of the matching weight.
         #[test]
         fn the_bound_over_matching_holds_every_score(
-            w in prop::collection::vec(-8.0f64..8.0, 7),
+            w in prop::collection::vec(-8.0f64..8.0, 9),
             bias in -6.0f64..6.0,
-            x in prop::collection::vec(0.0f64..1.0, 7),
+            x in prop::collection::vec(0.0f64..1.0, 9),
             m in 0.0f64..=1.0,
             n in 0.0f64..=1.0,
         ) {
@@ -443,7 +470,7 @@ mod tests {
                 features: vec![
                     Feature::Baseline, Feature::Matching, Feature::KnownFraction,
                     Feature::LeverArm, Feature::ObjectHeight, Feature::ClosingUp,
-                    Feature::NearbyMatching,
+                    Feature::NearbyMatching, Feature::ContactAlignment, Feature::ObservedWidth,
                 ],
                 weights: w,
                 bias,
@@ -458,6 +485,8 @@ mod tests {
                 object_height_m: 0.1 * x[3],
                 closing_up: x[4],
                 nearby_matching: n,
+                contact_alignment: x[7],
+                observed_width: x[8],
             };
             let bound = c.max_probability_over_matching(
                 &Features { matching: x[5], nearby_matching: x[6], ..f },

@@ -480,7 +480,8 @@ pub fn collect_scenes(
             let holding_scene = HoldingScene::new(&graspmatch_plan::scene::segment(
                 &obs,
                 &plan_params.segmentation(),
-            ));
+            ))
+            .with_unseen(&obs);
             for _ in 0..params.random {
                 if let Some(p) = random_grasp(&object_points, &mut rng) {
                     grasps.push((Kind::Random, p));
@@ -698,7 +699,7 @@ pub fn generalisation(
 
 /// Fits a calibration of the probability of holding on `outcome`'s grasps (their scores
 /// against the whole database): a logistic model of [`CALIBRATION_FEATURES`], lightly
-/// penalised, with its screen (the same fit without the nearby score) in it.
+/// penalised, with its screen (the same fit without [`NOT_SCREENED`]) in it.
 pub fn fit_calibration(outcome: &Outcome) -> Result<graspmatch_core::Calibration, ExperimentError> {
     use graspmatch_core::{Calibration, Feature, Features};
     let samples: Vec<(Features, bool)> = outcome
@@ -709,7 +710,7 @@ pub fn fit_calibration(outcome: &Outcome) -> Result<graspmatch_core::Calibration
     let screen_features: Vec<Feature> = CALIBRATION_FEATURES
         .iter()
         .copied()
-        .filter(|&f| f != Feature::NearbyMatching)
+        .filter(|f| !NOT_SCREENED.contains(f))
         .collect();
     let screen = Calibration::fit(&screen_features, &samples, 1.0)?;
     let full = Calibration::fit(CALIBRATION_FEATURES, &samples, 1.0)?;
@@ -726,7 +727,9 @@ pub fn fit_calibration(outcome: &Outcome) -> Result<graspmatch_core::Calibration
 /// calibration objects of `db default` (ROC AUC 0.894 -> 0.918, planner candidates
 /// 0.797 -> 0.844; docs/generalisation.md, "Beyond the grid"); the object's height and
 /// length, the approach's tilt and the grasp's height added nothing. Then the mean score
-/// at the grasp's nearby poses (0.915 -> 0.923, planner 0.838 -> 0.853, same folds).
+/// at the grasp's nearby poses (0.915 -> 0.923, planner 0.838 -> 0.853, same folds). Then
+/// the contacts' alignment and the observed width, read from the view's points
+/// (0.923 -> 0.929, planner 0.859 -> 0.870, same folds on the current planner's candidates).
 pub const CALIBRATION_FEATURES: &[graspmatch_core::Feature] = &[
     graspmatch_core::Feature::Matching,
     graspmatch_core::Feature::Baseline,
@@ -734,6 +737,21 @@ pub const CALIBRATION_FEATURES: &[graspmatch_core::Feature] = &[
     graspmatch_core::Feature::LeverArm,
     graspmatch_core::Feature::ClosingUp,
     graspmatch_core::Feature::NearbyMatching,
+    graspmatch_core::Feature::ContactAlignment,
+    graspmatch_core::Feature::ObservedWidth,
+];
+
+/// The features the screen (the model `plan` ranks its candidates by) leaves out: the
+/// nearby score, which costs eight more matches a candidate, and the two read from the
+/// points under the pads. Those two score given grasps better (ROC AUC 0.926 -> 0.935 on the
+/// benchmark's test objects) but, in the screen, lower the planning benchmark's top-1 from
+/// 0.800 to 0.738 (0.785 with the alignment alone): a search over 500 candidates finds
+/// where they are wrong, e.g. a grasp whose far side the view did not see looks narrower
+/// (docs/generalisation.md, "Under the pads").
+pub const NOT_SCREENED: &[graspmatch_core::Feature] = &[
+    graspmatch_core::Feature::NearbyMatching,
+    graspmatch_core::Feature::ContactAlignment,
+    graspmatch_core::Feature::ObservedWidth,
 ];
 
 /// Summary figures of one scorer on a set of trials.

@@ -184,7 +184,8 @@ impl Evaluator {
             let scene = HoldingScene::new(&graspmatch_plan::scene::segment(
                 obs,
                 &graspmatch_plan::PlanParams::default().segmentation(),
-            ));
+            ))
+            .with_unseen(obs);
             let gripper = &self.db.metadata().gripper;
             grasps.iter().map(|g| scene.holding(g, gripper)).collect()
         } else {

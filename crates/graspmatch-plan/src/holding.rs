@@ -1,5 +1,5 @@
 //! What a view says about holding a grasp beyond the gripper's grid: where the grasped
-//! object's weight is.
+//! object's weight is, and how the pads meet its surface.
 //!
 //! The grid is a 12 cm cube around the grasp: it sees the surfaces the fingers close on,
 //! not where the object's mass lies. A grasp that pinches the end of a bottle, a bowl's
@@ -10,14 +10,38 @@
 //! [`HoldingScene`] estimates each observed object's centre of mass (the middle of its
 //! footprint on the support plane, half its height above it) and [`HoldingScene::holding`]
 //! measures a grasp's lever against it.
+//!
+//! The grid's 3 mm cells also blur what decides a pinch: the slope of the surface under each
+//! pad (a pad on a surface tilted past the friction cone squeezes the object out) and how
+//! much of the opening the object fills (a pinch at the opening's limit has no travel left
+//! to squeeze). [`HoldingScene::holding`] reads both from the view's points:
+//! [`Holding::contact_alignment`] from the observed surface, [`Holding::observed_width`]
+//! from it and, with [`HoldingScene::with_unseen`], the planner's shape prior for the side
+//! the view missed (without it a grasp whose far side is unseen would look narrower, and
+//! a ranking by it would prefer the unseen side).
 
 use glam::Vec3;
 use graspmatch_core::Gripper;
 use graspmatch_geometry::Pose;
 use serde::{Deserialize, Serialize};
 
+use graspmatch_sensor::Observations;
+
 use crate::index::PointIndex;
-use crate::scene::{Plane, Segmentation, footprint_axis};
+use crate::planner::{mirrored, unseen};
+use crate::scene::{Plane, Segmentation, footprint_axis, pca};
+
+/// Points within this distance of a side's outermost point across the closing axis are
+/// where its pad first touches, metres (the quality metric's flat-contact tolerance).
+const CONTACT_BAND_M: f32 = 0.003;
+
+/// Contact points of a side whose normals are estimated (evenly spaced among them): enough
+/// for a mean, few enough for 500 candidates.
+const CONTACT_SAMPLES: usize = 12;
+
+/// Radius of the neighbourhood a contact point's normal is fitted to, metres (a few of a
+/// noisy view's point spacings; the planner's normals use 1.2 cm).
+const NORMAL_RADIUS_M: f32 = 0.01;
 
 /// An observed object's size and estimated centre of mass.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -84,6 +108,19 @@ pub struct Holding {
     /// above the other, which must then reach under what it holds).
     #[serde(default)]
     pub closing_up: f32,
+    /// How squarely the grasped object's observed surface faces the pads where they first
+    /// touch it, in [0, 1]: for each side, the mean `|normal · closing axis|` over the
+    /// observed points within 3 mm of that side's outermost point in the closing region;
+    /// the better side's (one view often sees a side only at its silhouette, whose normals
+    /// are across the axis); 0 when neither side has enough points.
+    #[serde(default)]
+    pub contact_alignment: f32,
+    /// The grasped object's extent across the closing axis inside the closing region, as
+    /// a share of the opening, in [0, 1]: of its observed points and, where the scene has
+    /// it ([`HoldingScene::with_unseen`]), its shape prior's for the unseen side (0 when
+    /// nothing is there).
+    #[serde(default)]
+    pub observed_width: f32,
 }
 
 impl Holding {
@@ -104,6 +141,8 @@ impl Holding {
             object_height_m: f64::from(self.object_height_m),
             closing_up: f64::from(self.closing_up),
             nearby_matching: 0.0,
+            contact_alignment: f64::from(self.contact_alignment),
+            observed_width: f64::from(self.observed_width),
         }
     }
 }
@@ -113,10 +152,15 @@ impl Holding {
 #[derive(Debug, Clone)]
 pub struct HoldingScene {
     up: Vec3,
+    plane: Option<Plane>,
     masses: Vec<Option<ObservedMass>>,
     points: Vec<Vec3>,
     owner: Vec<u32>,
     index: PointIndex,
+    /// The shape prior for the unseen side, its owners and index (empty without one).
+    prior: Vec<Vec3>,
+    prior_owner: Vec<u32>,
+    prior_index: PointIndex,
 }
 
 impl HoldingScene {
@@ -139,11 +183,38 @@ impl HoldingScene {
         let index = PointIndex::new(&points, 0.02);
         Self {
             up,
+            plane: seg.plane,
             masses,
             points,
             owner,
             index,
+            prior: Vec::new(),
+            prior_owner: Vec::new(),
+            prior_index: PointIndex::new(&[], 0.02),
         }
+    }
+
+    /// The scene with the planner's shape prior for the side `obs` (the view the scene was
+    /// segmented from) missed: each object reflected through the vertical axis of its top
+    /// ([`mirrored`]), where no view saw through it. Without a support plane, unchanged.
+    pub fn with_unseen(mut self, obs: &Observations) -> Self {
+        let Some(plane) = self.plane else {
+            return self;
+        };
+        let (mut prior, mut prior_owner) = (Vec::new(), Vec::new());
+        for c in 0..self.masses.len() {
+            let pts: Vec<Vec3> = (0..self.points.len())
+                .filter(|&i| self.owner[i] as usize == c)
+                .map(|i| self.points[i])
+                .collect();
+            let side = unseen(obs, mirrored(&pts, &plane).into_iter());
+            prior_owner.extend(std::iter::repeat_n(c as u32, side.len()));
+            prior.extend(side);
+        }
+        self.prior_index = PointIndex::new(&prior, 0.02);
+        self.prior = prior;
+        self.prior_owner = prior_owner;
+        self
     }
 
     /// Object `c`'s size and centre of mass.
@@ -186,7 +257,8 @@ impl HoldingScene {
     pub fn holding(&self, pose: &Pose, gripper: &Gripper) -> Holding {
         let closing = pose.rotation * Vec3::Y;
         let closing_up = closing.dot(self.up).abs().min(1.0);
-        let Some(m) = self.grasped(pose, gripper).and_then(|c| self.object(c)) else {
+        let grasped = self.grasped(pose, gripper);
+        let Some((c, m)) = grasped.and_then(|c| Some((c, self.object(c)?))) else {
             return Holding {
                 closing_up,
                 ..Holding::default()
@@ -196,12 +268,96 @@ impl HoldingScene {
         // times the weight: the lever is the offset along closing × up.
         let across = closing.cross(self.up);
         let lever = (m.centre_of_mass - pose.translation).dot(across).abs();
+        let (contact_alignment, observed_width) = self.contacts(pose, gripper, c);
         Holding {
             lever_arm_m: if lever.is_finite() { lever } else { 0.0 },
             object_height_m: m.height_m,
             object_length_m: m.footprint_m[0],
             closing_up,
+            contact_alignment,
+            observed_width,
         }
+    }
+
+    /// Object `c`'s contact alignment and observed width for a grasp at `pose`
+    /// ([`Holding::contact_alignment`], [`Holding::observed_width`]).
+    fn contacts(&self, pose: &Pose, gripper: &Gripper, c: usize) -> (f32, f32) {
+        let region = gripper.boxes().closing_region;
+        // The region's corners are within this of its centre.
+        let reach = 0.5 * Vec3::from(region.max).distance(Vec3::from(region.min));
+        let mut inside: Vec<(u32, f32)> = Vec::new();
+        self.index.near(pose.translation, reach, |i| {
+            if self.owner[i as usize] as usize == c {
+                let q = pose.inverse_transform_point(self.points[i as usize]);
+                if region.contains(q.to_array()) {
+                    inside.push((i, q.y));
+                }
+            }
+        });
+        let (lo, hi) = inside
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &(_, y)| {
+                (lo.min(y), hi.max(y))
+            });
+        if inside.is_empty() || !(hi - lo).is_finite() {
+            return (0.0, 0.0);
+        }
+        let (mut wide_lo, mut wide_hi) = (lo, hi);
+        self.prior_index.near(pose.translation, reach, |i| {
+            if self.prior_owner[i as usize] as usize == c {
+                let q = pose.inverse_transform_point(self.prior[i as usize]);
+                if region.contains(q.to_array()) {
+                    wide_lo = wide_lo.min(q.y);
+                    wide_hi = wide_hi.max(q.y);
+                }
+            }
+        });
+        let closing = pose.rotation * Vec3::Y;
+        let alignment = [lo, hi]
+            .into_iter()
+            .filter_map(|outer| {
+                let touching: Vec<u32> = inside
+                    .iter()
+                    .filter(|&&(_, y)| (y - outer).abs() <= CONTACT_BAND_M)
+                    .map(|&(i, _)| i)
+                    .collect();
+                self.side_alignment(&touching, c, closing)
+            })
+            .fold(0.0f32, f32::max);
+        let width = ((wide_hi - wide_lo) / gripper.max_opening_m).clamp(0.0, 1.0);
+        (alignment, width)
+    }
+
+    /// The mean `|normal · closing|` over (up to [`CONTACT_SAMPLES`] of) the contact points
+    /// `touching` of object `c`; `None` for fewer than three points or no normal.
+    fn side_alignment(&self, touching: &[u32], c: usize, closing: Vec3) -> Option<f32> {
+        if touching.len() < 3 {
+            return None;
+        }
+        let stride = touching.len().div_ceil(CONTACT_SAMPLES);
+        let r2 = NORMAL_RADIUS_M * NORMAL_RADIUS_M;
+        let (mut sum, mut n) = (0.0f32, 0usize);
+        let mut nb = Vec::new();
+        for &i in touching.iter().step_by(stride) {
+            let p = self.points[i as usize];
+            nb.clear();
+            self.index.near(p, NORMAL_RADIUS_M, |j| {
+                let q = self.points[j as usize];
+                if self.owner[j as usize] as usize == c && q.distance_squared(p) <= r2 {
+                    nb.push(q);
+                }
+            });
+            // Fewer points than this fit no plane on a noisy view.
+            if nb.len() >= 6 {
+                let (_, axes, _) = pca(&nb);
+                let a = axes.z_axis.dot(closing).abs();
+                if a.is_finite() {
+                    sum += a.min(1.0);
+                    n += 1;
+                }
+            }
+        }
+        (n > 0).then(|| sum / n as f32)
     }
 }
 
@@ -284,6 +440,45 @@ mod tests {
             * Quat::from_rotation_x(std::f32::consts::FRAC_PI_2);
         let a = s.holding(&Pose::from_parts(Vec3::new(0.18, 0.0, 0.05), along), &g);
         assert!(a.lever_arm_m < 0.005, "{a:?}");
+    }
+
+    #[test]
+    fn pads_on_a_box_side_are_aligned_and_pads_on_a_roof_meet_it_at_its_slope() {
+        let g = Gripper::pr2();
+        // Top-down, closing along world y, the pads' height along world x.
+        let down = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
+        let grasp = Pose::from_parts(Vec3::new(0.0, 0.0, 0.05), down);
+        // A 4 cm wide box (its -y side seen), grasped below its top's edge (the region
+        // spans 2.1 cm either side of the centre): one pad meets a face square on.
+        let low = Pose::from_parts(Vec3::new(0.0, 0.0, 0.03), down);
+        let boxed = scene(box_points([0.0, 0.0], [0.1, 0.04, 0.06]));
+        let square = boxed.holding(&low, &g);
+        assert!(square.contact_alignment > 0.95, "{square:?}");
+        // Only the seen side is there; across the top, the box's whole width.
+        assert!(square.observed_width < 0.01, "{square:?}");
+        let top = boxed.holding(&grasp, &g);
+        assert!(
+            (top.observed_width - 0.04 / g.max_opening_m).abs() < 0.02,
+            "{top:?}"
+        );
+        // A roof ridge along x, 45° slopes from z = 6 cm down to 3 cm: both pads meet a
+        // slope, |n · y| = cos 45°.
+        let mut roof = Vec::new();
+        for i in 0..=25 {
+            for j in 0..=30 {
+                let y = -0.03 + j as f32 * 0.002;
+                roof.push(Vec3::new(-0.05 + i as f32 * 0.004, y, 0.06 - y.abs()));
+            }
+        }
+        let slope = scene(roof).holding(&grasp, &g);
+        assert!(
+            (slope.contact_alignment - std::f32::consts::FRAC_1_SQRT_2).abs() < 0.05,
+            "{slope:?}"
+        );
+        assert!(
+            (slope.observed_width - 0.06 / g.max_opening_m).abs() < 0.02,
+            "{slope:?}"
+        );
     }
 
     #[test]

@@ -498,7 +498,7 @@ pub fn candidates(
     let mut timings = PlanTimings::default();
     let t = Instant::now();
     let seg = segment(obs, &params.segmentation());
-    let holding = HoldingScene::new(&seg);
+    let holding = HoldingScene::new(&seg).with_unseen(obs);
     let Segmentation {
         points,
         sensor,
@@ -567,10 +567,7 @@ pub fn candidates(
         // Thinned as `standing` is, for the point test's clearance, and only where no view
         // saw through.
         unseen: prior.as_ref().map(|m| {
-            let thin: Vec<Vec3> = thinned(m.iter().copied())
-                .into_iter()
-                .filter(|&p| !obs.seen_free(p, 0.003))
-                .collect();
+            let thin = unseen(obs, m.iter().copied());
             let index = PointIndex::new(&thin, 0.02);
             (thin, index)
         }),
@@ -887,6 +884,16 @@ fn thinned(points: impl Iterator<Item = Vec3>) -> Vec<Vec3> {
             let v = (p / 0.003).floor();
             seen.insert((v.x as i32, v.y as i32, v.z as i32))
         })
+        .collect()
+}
+
+/// The points of a shape prior `prior`, thinned as [`thinned`] does, that no view of `obs`
+/// saw to be free (its line of sight passing 3 mm or more before its return): what the
+/// prior says of space the view did not see.
+pub(crate) fn unseen(obs: &Observations, prior: impl Iterator<Item = Vec3>) -> Vec<Vec3> {
+    thinned(prior)
+        .into_iter()
+        .filter(|&p| !obs.seen_free(p, 0.003))
         .collect()
 }
 

@@ -167,12 +167,12 @@ proptest! {
     fn matching_what_can_rank_returns_what_matching_all_does(
         preset in 0usize..3,
         score in 0usize..3,
-        weights in prop::collection::vec(-6.0f64..6.0, 5),
+        weights in prop::collection::vec(-6.0f64..6.0, 7),
         bias in -4.0f64..4.0,
         top_k in 1usize..12,
         min_score in prop_oneof![Just(0.0f64), 0.0f64..0.9],
         cands in prop::collection::vec(
-            (0usize..3, 0.0f32..0.1, 0.0f32..1.0, 0u8..4, 0u8..4, 0u8..3), 48),
+            (0usize..3, 0.0f32..0.1, 0.0f32..1.0, 0u8..4, 0u8..4, 0u8..3, 0.0f32..1.0), 48),
     ) {
         use graspmatch_core::{Baseline, Calibration, Feature, MatchConfig, Matcher};
         use graspmatch_plan::holding::Holding;
@@ -188,7 +188,8 @@ proptest! {
             score: [PlanScore::Matching, PlanScore::Hybrid, PlanScore::Probability][score],
             calibration: Some(Calibration {
                 features: vec![Feature::Matching, Feature::Baseline, Feature::KnownFraction,
-                    Feature::LeverArm, Feature::ClosingUp],
+                    Feature::LeverArm, Feature::ClosingUp, Feature::ContactAlignment,
+                    Feature::ObservedWidth],
                 weights,
                 bias,
                 fitted_on: 0,
@@ -200,6 +201,7 @@ proptest! {
         let objects: Vec<usize> = cands.iter().map(|c| c.0).collect();
         let holdings: Vec<Holding> = cands.iter().map(|c| Holding {
             lever_arm_m: c.1, object_height_m: 0.05, object_length_m: 0.1, closing_up: c.2,
+            contact_alignment: c.6, observed_width: 1.0 - c.2,
         }).collect();
         let poses: Vec<graspmatch_geometry::Pose> = cands.iter().map(|c| {
             let centre = Vec3::new(f32::from(c.3) * 0.005, f32::from(c.4) * 0.005, 0.0);

@@ -125,7 +125,12 @@ fn info(db: &Database) -> anyhow::Result<()> {
         Err(e) => println!("matching      unreadable: {e}"),
     }
     match crate::params::calibration_for_db(db) {
-        Ok(Some(c)) => println!("calibration   fitted on {} grasps: p = {c}", c.fitted_on),
+        Ok(Some(c)) => {
+            println!("calibration   fitted on {} grasps: p = {c}", c.fitted_on);
+            if let Some(s) = c.screen.as_deref().filter(|_| c.needs_nearby()) {
+                println!("  plan ranks  by p = {s}");
+            }
+        }
         Ok(None) => println!("calibration   none (graspmatch db calibrate)"),
         Err(e) => println!("calibration   unreadable: {e}"),
     }
@@ -326,8 +331,11 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
     let objects = dir.join(format!("objects-seed1-{}", a.objects));
     if path.exists() && !a.rebuild {
         let db = Database::open(&path)?;
-        let current = crate::params::calibration_for_db(&db)?
-            .is_some_and(|c| c.needs_scene() && c.needs_nearby());
+        let current = crate::params::calibration_for_db(&db)?.is_some_and(|c| {
+            graspmatch_eval::generalisation::CALIBRATION_FEATURES
+                .iter()
+                .all(|f| c.features.contains(f))
+        });
         if a.recalibrate {
             drop(db);
             if !objects.is_dir() {
@@ -354,7 +362,8 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
         if !current {
             eprintln!(
                 "graspmatch db default: {}: calibrated by an earlier version (its model does \
-                 not read the object's lever or the score at nearby poses); --recalibrate fits \
+                 not read all the current one does: the object's lever, the score at nearby \
+                 poses, the contacts' alignment, the observed width); --recalibrate fits \
                  the current model in a few minutes (docs/generalisation.md)",
                 path.display()
             );

@@ -973,15 +973,22 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
             && features.contains(&"nearby_matching"),
         "{features:?}"
     );
-    // Its screen (what the planner ranks by) is the same fit without the nearby score.
+    // Its screen (what the planner ranks by) is the same fit without the nearby score and
+    // the pads' features.
     let screen: Vec<&str> = report["model"]["screen"]["features"]
         .as_array()
         .expect("screen features")
         .iter()
         .filter_map(|f| f.as_str())
         .collect();
-    assert_eq!(screen.len() + 1, features.len(), "{screen:?}");
-    assert!(!screen.contains(&"nearby_matching"), "{screen:?}");
+    let not_screened = ["nearby_matching", "contact_alignment", "observed_width"];
+    assert_eq!(screen.len() + 3, features.len(), "{screen:?}");
+    assert!(
+        not_screened
+            .iter()
+            .all(|f| features.contains(f) && !screen.contains(f)),
+        "{screen:?}"
+    );
     let trials = report["trials"].as_array().expect("trials");
     let nearby: Vec<(f64, f64)> = trials
         .iter()
@@ -1005,6 +1012,15 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
         "{levers:?}"
     );
     assert!(levers.iter().any(|&l| l > 0.005), "{levers:?}");
+    // The pads' features are read for the planner's candidates, in [0, 1], and vary.
+    for key in ["contact_alignment", "observed_width"] {
+        let v: Vec<f64> = trials
+            .iter()
+            .map(|t| t["holding"][key].as_f64().expect(key))
+            .collect();
+        assert!(v.iter().all(|x| (0.0..=1.0).contains(x)), "{key}: {v:?}");
+        assert!(v.iter().any(|&x| x > 0.2), "{key}: {v:?}");
+    }
     let o = calibrate(
         &out.join("cal-b.gmdb"),
         &["--truth-from", s(&rep.join("calibration.json"))],
@@ -1224,8 +1240,25 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
     };
     let fitted = model_line(&path);
     assert!(
-        fitted.contains("lever_arm") && fitted.contains("nearby_matching"),
+        fitted.contains("lever_arm")
+            && fitted.contains("nearby_matching")
+            && fitted.contains("contact_alignment")
+            && fitted.contains("observed_width"),
         "{fitted}"
+    );
+    // The screen `plan` ranks by reads neither the nearby score nor the pads' features.
+    let o = graspmatch(&["db", "info", s(&path)]);
+    let info = String::from_utf8_lossy(&o.stdout);
+    let screen = info
+        .lines()
+        .find(|l| l.trim_start().starts_with("plan ranks"))
+        .unwrap_or_default();
+    assert!(
+        screen.contains("lever_arm")
+            && !screen.contains("nearby_matching")
+            && !screen.contains("contact_alignment")
+            && !screen.contains("observed_width"),
+        "{info}"
     );
     // One cached by an earlier version (its model reads the scores alone) is used, with a
     // hint that --recalibrate fits the current model; --recalibrate does, keeping the grids.
