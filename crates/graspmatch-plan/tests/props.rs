@@ -11,6 +11,51 @@ use graspmatch_plan::scene::{Plane, footprint_axis};
 use proptest::prelude::*;
 
 proptest! {
+    /// On a roof ridge of slope `slope`, turned and moved anywhere on the table, pads closing
+    /// across the ridge meet the surface at its slope (`|n · closing| = sin slope`), and the
+    /// width between them is the roof's at the closing region's lower edge: the plain
+    /// geometry of the definitions of `Holding::contact_alignment` and `observed_width`.
+    #[test]
+    fn the_pads_meet_a_roof_at_its_slope_and_its_width_at_their_lower_edge(
+        slope in 15.0f32.to_radians()..60.0f32.to_radians(),
+        yaw in 0.0f32..std::f32::consts::TAU,
+        shift in prop::array::uniform2(-0.2f32..0.2),
+    ) {
+        use graspmatch_geometry::Pose;
+        use graspmatch_plan::holding::HoldingScene;
+        use graspmatch_plan::scene::Segmentation;
+        let (top, half) = (0.06f32, 0.025f32);
+        let turn = Quat::from_rotation_z(yaw);
+        let at = Vec3::new(shift[0], shift[1], 0.0);
+        let mut points = Vec::new();
+        for i in 0..=25 {
+            for j in 0..=50 {
+                let y = -half + j as f32 * 0.001;
+                let p = Vec3::new(-0.05 + i as f32 * 0.004, y, top - y.abs() * slope.tan());
+                points.push(turn * p + at);
+            }
+        }
+        let ids = (0..points.len() as u32).collect();
+        let scene = HoldingScene::new(&Segmentation {
+            points,
+            sensor: Vec3::new(0.0, -1.0, 1.0),
+            plane: Some(Plane { normal: Vec3::Z, offset: 0.0 }),
+            band_m: 0.003,
+            objects: vec![ids],
+        });
+        let g = Gripper::pr2();
+        // Top-down (approach -z), closing across the ridge, centred 5 mm under its top.
+        let centre = top - 0.005;
+        let down = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
+        let pose = Pose::from_parts(turn * Vec3::new(0.0, 0.0, centre) + at, turn * down);
+        let h = scene.holding(&pose, &g);
+        prop_assert!((h.contact_alignment - slope.sin()).abs() < 0.03, "{h:?}");
+        let lower = centre - 0.5 * g.finger_length_m;
+        let reach = ((top - lower) / slope.tan()).min(half);
+        let width = 2.0 * reach / g.max_opening_m;
+        prop_assert!((h.observed_width - width).abs() < 0.003 / g.max_opening_m, "{h:?} {width}");
+    }
+
     /// At the deepest depth the lowest corner sits exactly at the clearance: checked by
     /// placing the gripper and measuring every corner.
     #[test]
