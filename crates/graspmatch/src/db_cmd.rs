@@ -432,6 +432,13 @@ fn generate_default_objects(count: u64, objects: &std::path::Path) -> anyhow::Re
 /// Calibrates `db` (built from the generated `objects`) on two objects of each family that
 /// it holds (the builder skips objects with no grasp at all), `views` noisy views each, and
 /// writes the calibrated database to `out`.
+/// Objects of each shape family `db default` fits its calibration on (the first it holds
+/// of each): 4 (52 objects, 5,824 grasps) against 2 gave the same ROC AUC on the
+/// new-object benchmark (0.935) and a reliability curve twice as close to the diagonal
+/// (largest bin gap 0.104 -> 0.048), for about three more minutes of physics once
+/// (docs/generalisation.md, "Calibration objects").
+const CALIBRATION_OBJECTS_PER_FAMILY: usize = 4;
+
 fn calibrate_default(
     db: &std::path::Path,
     objects: &std::path::Path,
@@ -452,7 +459,7 @@ fn calibrate_default(
         let family = graspmatch_geometry::generate::Family::ALL[(i % 13) as usize].name();
         let name = format!("gen_{i:05}_{family}.stl");
         let n = per_family.entry(family).or_default();
-        if *n < 2 && held.contains(&name) {
+        if *n < CALIBRATION_OBJECTS_PER_FAMILY && held.contains(&name) {
             *n += 1;
             calibration_objects.push(objects.join(name));
         }
