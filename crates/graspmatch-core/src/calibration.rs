@@ -90,6 +90,12 @@ impl Feature {
         }
     }
 
+    /// Whether the feature is read from the observed points under the pads (fitting their
+    /// normals is most of what the scene's features cost a grasp).
+    pub fn reads_pads(self) -> bool {
+        matches!(self, Feature::ContactAlignment | Feature::ObservedWidth)
+    }
+
     /// Whether the feature is measured on the scene around the grid (the grasped object's
     /// extent and weight) rather than on the evaluation.
     pub fn needs_scene(self) -> bool {
@@ -198,6 +204,11 @@ impl Calibration {
     /// ([`Feature::needs_scene`]): the caller must then segment the view.
     pub fn needs_scene(&self) -> bool {
         self.features.iter().any(|f| f.needs_scene())
+    }
+
+    /// Whether it reads a feature of the points under the pads ([`Feature::reads_pads`]).
+    pub fn needs_pads(&self) -> bool {
+        self.features.iter().any(|f| f.reads_pads())
     }
 
     /// Whether it reads [`Feature::NearbyMatching`]: the caller must then match the grasp

@@ -184,8 +184,12 @@ impl Evaluator {
             let scene = HoldingScene::new(&graspmatch_plan::scene::segment(
                 obs,
                 &graspmatch_plan::PlanParams::default().segmentation(),
-            ))
-            .with_unseen(obs);
+            ));
+            let scene = if self.rule.needs_pads() {
+                scene.with_unseen(obs)
+            } else {
+                scene.without_pads()
+            };
             let gripper = &self.db.metadata().gripper;
             grasps.iter().map(|g| scene.holding(g, gripper)).collect()
         } else {

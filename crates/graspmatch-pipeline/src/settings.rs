@@ -201,6 +201,12 @@ impl ScoreRule {
         matches!(self, ScoreRule::Probability(c) if c.needs_scene())
     }
 
+    /// Whether the score reads the points under the pads
+    /// ([`graspmatch_core::Calibration::needs_pads`]).
+    pub fn needs_pads(&self) -> bool {
+        matches!(self, ScoreRule::Probability(c) if c.needs_pads())
+    }
+
     /// Whether the score reads the matching score at the grasp's nearby poses
     /// ([`graspmatch_plan::nearby`]): each grasp is then matched that many more times.
     pub fn needs_nearby(&self) -> bool {

@@ -157,6 +157,8 @@ pub struct HoldingScene {
     points: Vec<Vec3>,
     owner: Vec<u32>,
     index: PointIndex,
+    /// Whether [`Self::holding`] measures the pads' features.
+    pads: bool,
     /// The shape prior for the unseen side, its owners and index (empty without one).
     prior: Vec<Vec3>,
     prior_owner: Vec<u32>,
@@ -188,17 +190,27 @@ impl HoldingScene {
             points,
             owner,
             index,
+            pads: true,
             prior: Vec::new(),
             prior_owner: Vec::new(),
             prior_index: PointIndex::new(&[], 0.02),
         }
     }
 
+    /// The scene without the pads' features ([`Holding::contact_alignment`] and
+    /// [`Holding::observed_width`] are then 0): for a caller whose model does not read them,
+    /// since fitting the contacts' normals is most of the cost of [`Self::holding`].
+    pub fn without_pads(mut self) -> Self {
+        self.pads = false;
+        self
+    }
+
     /// The scene with the planner's shape prior for the side `obs` (the view the scene was
     /// segmented from) missed: each object reflected through the vertical axis of its top
     /// ([`mirrored`]), where no view saw through it. Without a support plane, unchanged.
     pub fn with_unseen(mut self, obs: &Observations) -> Self {
-        let Some(plane) = self.plane else {
+        // Only the observed width reads it.
+        let Some(plane) = self.plane.filter(|_| self.pads) else {
             return self;
         };
         let (mut prior, mut prior_owner) = (Vec::new(), Vec::new());
@@ -268,7 +280,11 @@ impl HoldingScene {
         // times the weight: the lever is the offset along closing × up.
         let across = closing.cross(self.up);
         let lever = (m.centre_of_mass - pose.translation).dot(across).abs();
-        let (contact_alignment, observed_width) = self.contacts(pose, gripper, c);
+        let (contact_alignment, observed_width) = if self.pads {
+            self.contacts(pose, gripper, c)
+        } else {
+            (0.0, 0.0)
+        };
         Holding {
             lever_arm_m: if lever.is_finite() { lever } else { 0.0 },
             object_height_m: m.height_m,
@@ -460,6 +476,16 @@ mod tests {
         assert!(
             (top.observed_width - 0.04 / g.max_opening_m).abs() < 0.02,
             "{top:?}"
+        );
+        // Without the pads' features the rest is the same.
+        let bare = boxed.without_pads().holding(&grasp, &g);
+        assert_eq!(
+            bare,
+            Holding {
+                contact_alignment: 0.0,
+                observed_width: 0.0,
+                ..top
+            }
         );
         // A roof ridge along x, 45° slopes from z = 6 cm down to 3 cm: both pads meet a
         // slope, |n · y| = cos 45°.

@@ -498,7 +498,17 @@ pub fn candidates(
     let mut timings = PlanTimings::default();
     let t = Instant::now();
     let seg = segment(obs, &params.segmentation());
-    let holding = HoldingScene::new(&seg).with_unseen(obs);
+    // The pads' features only where the ranking reads them (`db calibrate`'s screens do not).
+    let reads_pads = params.score == PlanScore::Probability
+        && params
+            .calibration
+            .as_ref()
+            .is_some_and(|c| c.screening().needs_pads());
+    let holding = if reads_pads {
+        HoldingScene::new(&seg).with_unseen(obs)
+    } else {
+        HoldingScene::new(&seg).without_pads()
+    };
     let Segmentation {
         points,
         sensor,
