@@ -23,9 +23,8 @@
 use glam::Vec3;
 use graspmatch_core::Gripper;
 use graspmatch_geometry::Pose;
-use serde::{Deserialize, Serialize};
-
 use graspmatch_sensor::Observations;
+use serde::{Deserialize, Serialize};
 
 use crate::index::PointIndex;
 use crate::planner::{mirrored, unseen};
