@@ -204,6 +204,13 @@ impl HoldingScene {
         self
     }
 
+    /// The scene with the pads' features measured (the default; undoes
+    /// [`Self::without_pads`]).
+    pub fn with_pads(mut self) -> Self {
+        self.pads = true;
+        self
+    }
+
     /// The scene with the planner's shape prior for the side `obs` (the view the scene was
     /// segmented from) missed: each object reflected through the vertical axis of its top
     /// ([`mirrored`]), where no view saw through it. Without a support plane, unchanged.

@@ -52,12 +52,13 @@ pub struct PlanParams {
     pub min_closing_points: usize,
     /// An object wider (across the table) and taller than the gripper's opening by more
     /// than this is refused without a search, metres (a large value turns the test off).
-    /// The default, 2 cm, searches objects a little wider than the opening for a narrower
-    /// part to pinch (a ball's cap, a blob's waist); the clearance from the unseen side
-    /// keeps those grasps off the part the view missed. 5 cm also gets a mug 12 cm across
-    /// with its handle, but a 12 cm ball then gets grasps it cannot hold (docs/planning.md).
-    /// An object wider than the opening that gets no grasp is refused as too wide either
-    /// way.
+    /// The default, 5 cm, searches objects wider than the opening for a narrower part to
+    /// pinch (a ball's cap, a blob's waist, a mug's handle); the clearance from the unseen
+    /// side keeps those grasps off the part the view missed, and on objects more than 2 cm
+    /// wider than the opening only a part that leaves the pads travel and meets them
+    /// squarely is kept ([`Self::wide_part_travel_m`]), so that a 12 cm ball is still
+    /// refused (docs/planning.md). An object wider than the opening that gets no grasp is
+    /// refused as too wide either way.
     pub too_wide_margin_m: f32,
     /// No observed point may lie this close to a pad's inner face in the closing region,
     /// metres: the surface would most likely go on through the finger.
@@ -67,6 +68,16 @@ pub struct PlanParams {
     /// an object smaller than it is (an 8.53 cm ball as 8.2 cm), so fingers that only just
     /// clear the completed object graze the true one (docs/planning.md).
     pub unseen_clearance_m: f32,
+    /// On an object measured more than 2 cm wider than the opening (searched up to
+    /// [`Self::too_wide_margin_m`]), a grasp is kept only when the part between its fingers
+    /// ([`Holding::observed_width`], with the shape prior for the unseen side) leaves at
+    /// least this much of the opening free, metres, and the pads meet it squarely (see
+    /// [`Self::wide_part_alignment`]): a mug's handle does, the cap of a ball too wide to
+    /// hold does not.
+    pub wide_part_travel_m: f32,
+    /// The least [`Holding::contact_alignment`] of such a grasp (the cosine of the surface's
+    /// tilt from the pads): a cap pinched at the fingertips meets them at a slant.
+    pub wide_part_alignment: f32,
     /// Two returned grasps are duplicates when their centres are closer than this...
     pub nms_distance_m: f32,
     /// ...and their orientations differ by less than this, radians.
@@ -123,7 +134,9 @@ impl Default for PlanParams {
             min_closing_points: 15,
             pad_margin_m: 0.004,
             unseen_clearance_m: 0.003,
-            too_wide_margin_m: 0.02,
+            wide_part_travel_m: 0.01,
+            wide_part_alignment: 0.8,
+            too_wide_margin_m: 0.05,
             nms_distance_m: 0.01,
             nms_angle_rad: 0.35,
             score: PlanScore::Hybrid,
@@ -664,6 +677,35 @@ pub fn candidates(
         Some(c) => vec![c],
         None => (0..objs.len()).collect(),
     };
+    // Objects much wider than the opening keep only grasps of a narrower part.
+    let wide: Vec<bool> = shapes
+        .iter()
+        .map(|s| s.too_wide(gripper.max_opening_m + WIDE_PART_MARGIN_M))
+        .collect();
+    if wide.iter().any(|&w| w) {
+        let parts = holding.clone().with_pads().with_unseen(obs);
+        let limit = (gripper.max_opening_m - params.wide_part_travel_m) / gripper.max_opening_m;
+        let keep: Vec<bool> = out
+            .grasps
+            .iter()
+            .map(|(c, pose)| {
+                let h = parts.holding(pose, gripper);
+                !wide[*c]
+                    || (h.observed_width <= limit
+                        && h.contact_alignment >= params.wide_part_alignment)
+            })
+            .collect();
+        let mut k = keep.iter();
+        out.pyramids.retain(|_| *k.next().unwrap_or(&true));
+        let mut k = keep.iter();
+        out.grasps.retain(|(c, _)| {
+            let kept = *k.next().unwrap_or(&true);
+            if !kept {
+                out.tallies[*c].kept -= 1;
+            }
+            kept
+        });
+    }
     let refusals: Vec<Refusal> = asked
         .iter()
         .copied()
@@ -704,6 +746,10 @@ pub fn candidates(
 /// The poses tried at one point: its cluster, each pose with why it was dropped (if it
 /// was), and how many were not tried for the table.
 type Tried = (usize, Vec<(Pose, Option<Reject>)>, usize);
+
+/// Objects measured wider than the opening by more than this, metres, keep only grasps of
+/// a narrower part ([`PlanParams::wide_part_travel_m`]).
+const WIDE_PART_MARGIN_M: f32 = 0.02;
 
 /// What the search has found so far.
 #[derive(Debug, Default)]

@@ -356,6 +356,46 @@ fn a_flat_bar_and_a_small_cube_get_grasps_that_hold_and_a_wide_ball_is_refused()
 }
 
 #[test]
+fn a_ball_too_wide_to_hold_is_grasped_only_by_its_handle() {
+    // A 12 cm ball (refused alone: see above) with a bar 1.5 cm thick standing out of its
+    // side, like a mug's handle: searched, as wider than the opening by less than the
+    // margin, and only the bar fits between the fingers with travel left.
+    let ball = Mesh::sphere(0.06, 3).translated(Vec3::new(0.0, 0.0, 0.06));
+    let bar = Mesh::cuboid(Vec3::new(0.03, 0.0075, 0.025)).translated(Vec3::new(0.08, 0.0, 0.06));
+    let n = ball.vertices.len() as u32;
+    let mut vertices = ball.vertices.clone();
+    vertices.extend_from_slice(&bar.vertices);
+    let mut triangles = ball.triangles.clone();
+    triangles.extend(bar.triangles.iter().map(|t| t.map(|i| i + n)));
+    let world = Mesh::new(vertices, triangles).expect("mesh");
+    let spec = GridSpec::zhang2011();
+    let db = database_of(&shapes(), &spec);
+    let gripper = Gripper::pr2();
+    let matcher = Matcher::new(db.view(), MatchConfig::relaxed(), &gripper).expect("matcher");
+    let obs = view_of(&world, Vec3::new(0.5, -0.35, 0.45), 5);
+    // Many returned, so that the ball's grasps would be among them.
+    let params = PlanParams {
+        top_k: 100,
+        ..PlanParams::default()
+    };
+    let result = plan(&obs, &matcher, &gripper, &params).unwrap_or_else(|e| panic!("refused: {e}"));
+    let sim = SimScene::new(std::slice::from_ref(&world), Some(0.0)).expect("sim");
+    for g in &result.grasps {
+        assert!(
+            !sim.scene().gripper_collides(&gripper, &g.pose),
+            "{:?}",
+            g.pose
+        );
+        // The grasp centre is at the bar (x from 5 to 11 cm), not on the ball's cap.
+        assert!(
+            g.pose.translation.x > 0.05,
+            "a grasp off the bar: {:?}",
+            g.pose
+        );
+    }
+}
+
+#[test]
 fn a_calibration_reading_the_nearby_score_plans_by_its_screen_and_the_nearby_score_is_the_mean_over_its_poses()
  {
     use graspmatch_core::calibration::{NEARBY_POSES, NEARBY_SIGMA_M};
