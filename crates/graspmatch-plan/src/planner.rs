@@ -683,16 +683,23 @@ pub fn candidates(
         .map(|s| s.too_wide(gripper.max_opening_m + WIDE_PART_MARGIN_M))
         .collect();
     if wide.iter().any(|&w| w) {
-        let parts = holding.clone().with_pads().with_unseen(obs);
+        // The pads' features, from the ranking's scene when it already measures them.
+        let measured;
+        let parts = if reads_pads {
+            &holding
+        } else {
+            measured = holding.clone().with_pads().with_unseen(obs);
+            &measured
+        };
         let limit = (gripper.max_opening_m - params.wide_part_travel_m) / gripper.max_opening_m;
         let keep: Vec<bool> = out
             .grasps
             .iter()
             .map(|(c, pose)| {
-                let h = parts.holding(pose, gripper);
-                !wide[*c]
-                    || (h.observed_width <= limit
-                        && h.contact_alignment >= params.wide_part_alignment)
+                !wide[*c] || {
+                    let h = parts.holding(pose, gripper);
+                    h.observed_width <= limit && h.contact_alignment >= params.wide_part_alignment
+                }
             })
             .collect();
         let mut k = keep.iter();
