@@ -127,21 +127,23 @@ pub fn write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 mod tests {
     use super::*;
 
-    fn dir(name: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!("gm-atomic-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).expect("dir");
-        d
+    /// A scratch folder, removed when the test drops it.
+    fn dir(name: &str) -> tempfile::TempDir {
+        tempfile::Builder::new()
+            .prefix(&format!("gm-atomic-{name}-"))
+            .tempdir()
+            .expect("dir")
     }
 
     #[test]
     fn writes_replace_the_file_and_leave_nothing_else() {
-        let d = dir("plain");
+        let scratch = dir("plain");
+        let d = scratch.path();
         let f = d.join("a.json");
         write(&f, b"one").expect("write");
         write(&f, b"two").expect("again");
         assert_eq!(std::fs::read(&f).expect("read"), b"two");
-        assert_eq!(std::fs::read_dir(&d).expect("dir").count(), 1);
+        assert_eq!(std::fs::read_dir(d).expect("dir").count(), 1);
         // A failing fill leaves the old file and no temporary one.
         let e = write_with(&f, |tmp| {
             std::fs::write(tmp, b"half")?;
@@ -149,7 +151,7 @@ mod tests {
         });
         assert!(e.is_err());
         assert_eq!(std::fs::read(&f).expect("read"), b"two");
-        assert_eq!(std::fs::read_dir(&d).expect("dir").count(), 1);
+        assert_eq!(std::fs::read_dir(d).expect("dir").count(), 1);
         // A folder where the file should be is not replaced.
         let sub = d.join("sub");
         std::fs::create_dir(&sub).expect("sub");
@@ -162,7 +164,8 @@ mod tests {
     #[cfg(target_os = "linux")]
     #[test]
     fn the_next_write_removes_temporary_files_of_dead_processes() {
-        let d = dir("stale");
+        let scratch = dir("stale");
+        let d = scratch.path();
         let f = d.join("a.json");
         let dead = d.join(".a.json.tmp-4294967295");
         let live = d.join(".a.json.tmp-1");
@@ -180,7 +183,8 @@ mod tests {
     #[cfg(unix)]
     #[test]
     fn a_symlink_stays_a_link_and_its_target_is_replaced() {
-        let d = dir("link");
+        let scratch = dir("link");
+        let d = scratch.path();
         let real = d.join("real.json");
         std::fs::write(&real, b"old").expect("write");
         let link = d.join("link.json");

@@ -7,7 +7,10 @@ use graspmatch_core::{GridDatabase, GridSpec, Gripper, MatchConfig, Matcher};
 use graspmatch_db::{Database, DbError, DbMetadata, EntryMeta, SourceMesh};
 
 fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("graspmatch-db-tests-{}", std::process::id()));
+    // Under Cargo's target folder rather than the system's temporary one: shared by this
+    // binary's tests, nothing removes it when they end, and `cargo clean` does.
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("graspmatch-db-tests-{}", std::process::id()));
     std::fs::create_dir_all(&d).expect("temp dir");
     d
 }

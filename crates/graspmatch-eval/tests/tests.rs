@@ -54,7 +54,10 @@ proptest! {
 
 #[test]
 fn figures_are_written_as_png_and_svg() {
-    let d = std::env::temp_dir().join(format!("graspmatch-eval-{}", std::process::id()));
+    // Under Cargo's target folder rather than the system's temporary one: shared by this
+    // binary's tests, nothing removes it when they end, and `cargo clean` does.
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("graspmatch-eval-{}", std::process::id()));
     std::fs::create_dir_all(&d).expect("dir");
     let v: Vec<Scored> = (0..200)
         .map(|i| s((i % 17) as f64 / 16.0, i % 3 == 0))

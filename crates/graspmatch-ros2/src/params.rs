@@ -401,5 +401,6 @@ mod tests {
         assert!(
             NodeParams::from_args(&args(&format!("--params-file {}", file.display()))).is_err()
         );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -15,7 +15,10 @@ use graspmatch_sensor::{Intrinsics, Observations, View, look_at};
 use proptest::prelude::*;
 
 fn temp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("graspmatch-sensor-{}", std::process::id()));
+    // Under Cargo's target folder rather than the system's temporary one: shared by this
+    // binary's tests, nothing removes it when they end, and `cargo clean` does.
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("graspmatch-sensor-{}", std::process::id()));
     std::fs::create_dir_all(&d).expect("temp dir");
     d.join(name)
 }

@@ -110,7 +110,11 @@ mod tests {
         let path =
             std::env::temp_dir().join(format!("gm-params-{}-{name}.gmdb", std::process::id()));
         graspmatch_db::write(&path, &grids, &[EntryMeta::default()], &meta).expect("write");
-        graspmatch_db::Database::open(&path).expect("open")
+        let db = graspmatch_db::Database::open(&path).expect("open");
+        // The map stays valid once the name is gone (Unix); elsewhere a failed removal only
+        // leaves the file behind.
+        let _ = std::fs::remove_file(&path);
+        db
     }
 
     fn none() -> ParamsSource {

@@ -1,7 +1,7 @@
 //! `build-db`, `db info/verify/merge` and `bench match --db` end to end, on meshes the test
 //! generates (nothing from outside the repository).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 use glam::Vec3;
@@ -14,15 +14,16 @@ fn graspmatch(args: &[&str]) -> Output {
         .expect("the binary runs")
 }
 
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("graspmatch-build-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
+mod common;
+use common::Scratch;
+
+fn dir(name: &str) -> Scratch {
+    Scratch::new(&format!("graspmatch-build-{name}"))
 }
 
 /// A folder with two small objects and a file that is not a mesh (one per test: tests run
 /// in parallel).
-fn objects(test: &str) -> PathBuf {
+fn objects(test: &str) -> Scratch {
     let d = dir(&format!("objects-{test}"));
     Mesh::cuboid(Vec3::new(0.02, 0.03, 0.05))
         .write_stl(&d.join("box.stl"))
@@ -228,6 +229,7 @@ fn free_floating_and_other_grippers() {
 #[test]
 fn bad_inputs_exit_2_naming_the_problem_and_write_nothing() {
     let d = dir("bad");
+    let bad_objects = objects("bad");
     let out = d.join("never.gmdb");
     // Parameter files with values that used to panic inside the sampler.
     let share = d.join("share.toml");
@@ -238,7 +240,7 @@ fn bad_inputs_exit_2_naming_the_problem_and_write_nothing() {
         (
             vec![
                 "--objects".into(),
-                s(&objects("bad")).into(),
+                s(&bad_objects).into(),
                 "--dataset".into(),
                 s(&share).into(),
             ],
@@ -247,7 +249,7 @@ fn bad_inputs_exit_2_naming_the_problem_and_write_nothing() {
         (
             vec![
                 "--objects".into(),
-                s(&objects("bad")).into(),
+                s(&bad_objects).into(),
                 "--dataset".into(),
                 s(&offset).into(),
             ],
@@ -261,7 +263,7 @@ fn bad_inputs_exit_2_naming_the_problem_and_write_nothing() {
         (
             vec![
                 "--objects".into(),
-                s(&objects("bad")).into(),
+                s(&bad_objects).into(),
                 "--gripper".into(),
                 "nope".into(),
             ],
@@ -270,7 +272,7 @@ fn bad_inputs_exit_2_naming_the_problem_and_write_nothing() {
         (
             vec![
                 "--objects".into(),
-                s(&objects("bad")).into(),
+                s(&bad_objects).into(),
                 "--scale=-1".into(),
             ],
             "scale",
@@ -278,7 +280,7 @@ fn bad_inputs_exit_2_naming_the_problem_and_write_nothing() {
         (
             vec![
                 "--objects".into(),
-                s(&objects("bad")).into(),
+                s(&bad_objects).into(),
                 "--labels".into(),
                 "physics".into(),
                 "--no-support-plane".into(),
@@ -288,7 +290,7 @@ fn bad_inputs_exit_2_naming_the_problem_and_write_nothing() {
         (
             vec![
                 "--objects".into(),
-                s(&objects("bad")).into(),
+                s(&bad_objects).into(),
                 "--labels".into(),
                 "both".into(),
                 "--trials".into(),
@@ -299,7 +301,7 @@ fn bad_inputs_exit_2_naming_the_problem_and_write_nothing() {
         (
             vec![
                 "--objects".into(),
-                s(&objects("bad")).into(),
+                s(&bad_objects).into(),
                 "--labels".into(),
                 "both".into(),
                 "--physics".into(),
@@ -761,7 +763,8 @@ fn ideal_with_queries_from_another_database() {
 #[test]
 fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
     let objects = objects("generalisation");
-    let db = dir("generalisation").join("train.gmdb");
+    let db_dir = dir("generalisation");
+    let db = db_dir.join("train.gmdb");
     let o = build(&objects, &db, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // Test objects the database never held: a generated bottle and a box.
@@ -1340,7 +1343,7 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
         args.extend(extra);
         let o = Command::new(env!("CARGO_BIN_EXE_graspmatch"))
             .args(&args)
-            .env("GRASPMATCH_CACHE", &cache)
+            .env("GRASPMATCH_CACHE", cache.as_os_str())
             .output()
             .expect("runs");
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -1360,6 +1363,7 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
     }
     assert_ne!(calibrated[0]["score"], hybrid[0]["score"]);
     // Without a cache there is nothing to fall back on: one line saying how to get one.
+    let empty = dir("empty-cache");
     let o = Command::new(env!("CARGO_BIN_EXE_graspmatch"))
         .args([
             "evaluate",
@@ -1368,7 +1372,7 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
             "--cloud",
             s(&scan.join("cloud.pcd")),
         ])
-        .env("GRASPMATCH_CACHE", dir("empty-cache"))
+        .env("GRASPMATCH_CACHE", empty.as_os_str())
         .output()
         .expect("runs");
     assert_eq!(o.status.code(), Some(2));
@@ -1378,7 +1382,8 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
 #[test]
 fn the_benchmark_matches_with_the_labels_asked_for() {
     let objects = objects("labels-bench");
-    let db = dir("labels-bench").join("both.gmdb");
+    let db_dir = dir("labels-bench");
+    let db = db_dir.join("both.gmdb");
     let o = build(&objects, &db, &["--labels", "both", "--trials", "1"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let test = dir("labels-bench-test");
@@ -1448,7 +1453,8 @@ fn out_never_replaces_an_input() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--out is an input"));
     assert_eq!(std::fs::read(&mesh).expect("mesh"), before);
-    let db = dir("out-is-input").join("a.gmdb");
+    let db_dir = dir("out-is-input");
+    let db = db_dir.join("a.gmdb");
     let o = build(&objects, &db, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = graspmatch(&["db", "merge", s(&db), "--out", s(&db)]);

@@ -14,7 +14,10 @@ fn stderr(o: &Output) -> String {
 }
 
 fn temp_file(name: &str, contents: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("graspmatch-cli-{}", std::process::id()));
+    // Under Cargo's target folder rather than the system's temporary one: shared by this
+    // binary's tests, nothing removes it when they end, and `cargo clean` does.
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("graspmatch-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let p = dir.join(name);
     std::fs::write(&p, contents).expect("write");

@@ -17,10 +17,11 @@ fn s(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")
 }
 
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("graspmatch-eval-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
+mod common;
+use common::Scratch;
+
+fn dir(name: &str) -> Scratch {
+    Scratch::new(&format!("graspmatch-eval-{name}"))
 }
 
 fn ok(o: &Output) -> String {
@@ -28,8 +29,9 @@ fn ok(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
-/// A database of a box and a can, and a simulated scan of the box alone on the table.
-fn setup(name: &str) -> (PathBuf, PathBuf) {
+/// A database of a box and a can, and a simulated scan of the box alone on the table, in a
+/// scratch folder that lasts as long as the first of the three is kept.
+fn setup(name: &str) -> (Scratch, PathBuf, PathBuf) {
     let d = dir(name);
     let objs = d.join("objects");
     std::fs::create_dir_all(&objs).expect("dir");
@@ -65,7 +67,7 @@ fn setup(name: &str) -> (PathBuf, PathBuf) {
         "--out-dir",
         s(&scan),
     ]));
-    (db, scan)
+    (d, db, scan)
 }
 
 fn grasps_file(d: &Path, body: &str) -> PathBuf {
@@ -82,7 +84,7 @@ const GRASPS: &str = r#"{"frame": "world", "grasps": [
 
 #[test]
 fn evaluate_scores_every_grasp_in_order_from_depth_or_cloud() {
-    let (db, scan) = setup("main");
+    let (_scratch, db, scan) = setup("main");
     let g = grasps_file(&scan, GRASPS);
     let depth = [
         "--depth",
@@ -211,7 +213,7 @@ fn evaluate_scores_every_grasp_in_order_from_depth_or_cloud() {
 
 #[test]
 fn grid_writes_a_ply_and_a_png() {
-    let (_, scan) = setup("grid");
+    let (_scratch, _, scan) = setup("grid");
     let g = grasps_file(&scan, GRASPS);
     let ply = scan.join("top.ply");
     let png = scan.join("top.png");
@@ -248,7 +250,7 @@ fn grid_writes_a_ply_and_a_png() {
 
 #[test]
 fn bad_evaluate_inputs_exit_2_with_one_line() {
-    let (db, scan) = setup("bad");
+    let (_scratch, db, scan) = setup("bad");
     let cloud = scan.join("cloud.pcd");
     let good = grasps_file(&scan, GRASPS);
     let cases: Vec<(String, &str)> = vec![
@@ -426,7 +428,7 @@ fn demo_runs_on_a_fresh_checkout_and_writes_its_report() {
 
 #[test]
 fn plan_returns_grasps_that_evaluate_scores_the_same() {
-    let (db, scan) = setup("plan");
+    let (_scratch, db, scan) = setup("plan");
     let depth = s(&scan.join("depth.png")).to_string();
     let intr = s(&scan.join("intrinsics.json")).to_string();
     let cam = s(&scan.join("camera_pose.json")).to_string();

@@ -61,7 +61,9 @@ fn graspmatch(args: &[String]) -> std::process::Output {
 fn fixture() -> &'static Fixture {
     static F: OnceLock<Fixture> = OnceLock::new();
     F.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("gm-robustness-{}", std::process::id()));
+        // Under Cargo's target folder rather than the system's temporary one: shared by this
+        // binary's tests, nothing removes it when they end, and `cargo clean` does.
+        let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("gm-robustness-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let objects = dir.join("objects");
         std::fs::create_dir_all(&objects).expect("dir");
