@@ -50,6 +50,13 @@ pub struct PlanBenchParams {
     /// single object can be held at all in its resting pose (0: not asked).
     #[serde(default = "default_holdable_tries")]
     pub holdable_tries: usize,
+    /// A folder to write each scene into (`scene-NNN/`: the depth image, its intrinsics and
+    /// camera pose as `graspmatch scan` writes them, the true meshes placed in the world
+    /// frame as `object-K.stl`, and `result.json`, the scene's [`SceneResult`]), so that a
+    /// miss can be replayed with `graspmatch plan --depth` and looked at. Not part of the
+    /// report.
+    #[serde(skip)]
+    pub save_scenes: Option<std::path::PathBuf>,
 }
 
 fn default_holdable_tries() -> usize {
@@ -66,6 +73,7 @@ impl Default for PlanBenchParams {
             noise: NoiseModel::kinect(),
             seed: 1,
             holdable_tries: default_holdable_tries(),
+            save_scenes: None,
         }
     }
 }
@@ -355,6 +363,15 @@ pub fn plan_benchmark(
         let mut rng = ChaCha8Rng::seed_from_u64(scene_seed);
         let camera = random_camera(target, &mut rng);
         let image = sim.render(&Intrinsics::vga(), &camera, &params.noise, rng.random());
+        let saved = match &params.save_scenes {
+            Some(dir) => Some(save_scene(
+                &dir.join(format!("scene-{s:03}")),
+                &image,
+                &camera,
+                &meshes,
+            )?),
+            None => None,
+        };
         let obs = Observations::new(vec![View::Depth {
             image,
             world_from_camera: camera,
@@ -433,7 +450,7 @@ pub fn plan_benchmark(
                     scene_seed,
                 )
         });
-        scenes.push(SceneResult {
+        let result = SceneResult {
             objects: placed.iter().map(|p| p.name.clone()).collect(),
             family,
             clutter,
@@ -443,7 +460,12 @@ pub fn plan_benchmark(
             holdable,
             grasps,
             seconds,
-        });
+        };
+        if let Some(dir) = saved {
+            let path = dir.join("result.json");
+            graspmatch_sensor::io::write_json(&path, &result)?;
+        }
+        scenes.push(result);
         progress();
     }
     Ok(PlanOutcome {
@@ -452,6 +474,31 @@ pub fn plan_benchmark(
         plan: plan_params.clone(),
         params: params.clone(),
     })
+}
+
+/// Writes one scene's view and true meshes into `dir` (see [`PlanBenchParams::save_scenes`]);
+/// returns `dir`.
+fn save_scene(
+    dir: &std::path::Path,
+    image: &graspmatch_sensor::DepthImage,
+    camera: &Pose,
+    meshes: &[Mesh],
+) -> Result<std::path::PathBuf, ExperimentError> {
+    use graspmatch_sensor::io::{write_depth_png, write_json};
+    std::fs::create_dir_all(dir).map_err(|source| ExperimentError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    write_depth_png(&dir.join("depth.png"), image)?;
+    write_json(&dir.join("intrinsics.json"), &image.intrinsics)?;
+    write_json(
+        &dir.join("camera_pose.json"),
+        &graspmatch_sensor::PoseJson::from_pose(camera),
+    )?;
+    for (k, mesh) in meshes.iter().enumerate() {
+        mesh.write_stl(&dir.join(format!("object-{k}.stl")))?;
+    }
+    Ok(dir.to_path_buf())
 }
 
 /// The figures of a group of scenes.

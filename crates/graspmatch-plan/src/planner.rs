@@ -78,6 +78,13 @@ pub struct PlanParams {
     /// The least [`Holding::contact_alignment`] of such a grasp (the cosine of the surface's
     /// tilt from the pads): a cap pinched at the fingertips meets them at a slant.
     pub wide_part_alignment: f32,
+    /// Move each candidate that passes the point tests along its closing axis so that the
+    /// part between its fingers sits in the middle of the opening (kept only when the moved
+    /// pose passes them too), as the database's antipodal grasps are. Off by default: on
+    /// the planning benchmark it lowered the first grasp's success (0.815 to 0.785 after
+    /// recalibrating on centred candidates) and left as many grasps touching a true mesh
+    /// (docs/planning.md "Centred on the part").
+    pub centre: bool,
     /// Two returned grasps are duplicates when their centres are closer than this...
     pub nms_distance_m: f32,
     /// ...and their orientations differ by less than this, radians.
@@ -141,6 +148,7 @@ impl Default for PlanParams {
             nms_angle_rad: 0.35,
             score: PlanScore::Hybrid,
             clearance_m: 0.001,
+            centre: false,
             calibration: None,
             min_score: 0.0,
         }
@@ -796,6 +804,82 @@ struct World<'a> {
 }
 
 impl World<'_> {
+    /// `pose` moved along its closing axis so that the part of the object between its
+    /// fingers sits in the middle of the opening, if that moves it at all and the moved
+    /// pose passes the point tests too (`test`); `None` otherwise.
+    ///
+    /// Candidates are placed through a sampled surface point, so most close off-centre:
+    /// one finger passes the object with millimetres to spare (the observed side of a
+    /// capsule's end, a ball seen smaller than it is) and touches first, pushing it. The
+    /// database's grasps are antipodal, centred by construction. As GPD places its hand in
+    /// the middle of the collision-free range along the closing axis, the part is measured
+    /// on the observed points and the shape prior of the unseen side in the fingers' band
+    /// (the pads' height, the fingers' length): the run of points along the closing axis,
+    /// without a gap a finger fits through, that holds the pose's centre line.
+    fn centred(&self, test: &PointTest<'_>, pose: &Pose) -> Option<Pose> {
+        let boxes = self.gripper.boxes();
+        let region = boxes.closing_region;
+        let (hx, hz) = (region.max[0], region.max[2]);
+        let half_gap = region.max[1];
+        let reach = half_gap + self.gripper.finger_thickness_m + 0.02;
+        let gap = self.gripper.finger_thickness_m;
+        let mut along: Vec<f32> = Vec::new();
+        let mut collect = |pts: &[Vec3], index: &PointIndex| {
+            let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+            for c in 0..8 {
+                let corner = Vec3::new(
+                    if c & 1 == 1 { hx } else { -hx },
+                    if c & 2 == 2 { reach } else { -reach },
+                    if c & 4 == 4 { hz } else { -hz },
+                );
+                let w = pose.transform_point(corner);
+                (lo, hi) = (lo.min(w), hi.max(w));
+            }
+            index.in_box(lo, hi, |_, ids| {
+                for &i in ids {
+                    let p = pose.inverse_transform_point(pts[i as usize]);
+                    if p.x.abs() <= hx && p.z.abs() <= hz && p.y.abs() <= reach {
+                        along.push(p.y);
+                    }
+                }
+            });
+        };
+        collect(self.standing, &self.standing_index);
+        if let Some((pts, index)) = &self.unseen {
+            collect(pts, index);
+        }
+        if along.is_empty() {
+            return None;
+        }
+        along.sort_by(f32::total_cmp);
+        // The run holding the centre line (or the point nearest it).
+        let start = along
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+            .map(|(i, _)| i)?;
+        let (mut a, mut b) = (start, start);
+        while a > 0 && along[a] - along[a - 1] < gap {
+            a -= 1;
+        }
+        while b + 1 < along.len() && along[b + 1] - along[b] < gap {
+            b += 1;
+        }
+        let (lo, hi) = (along[a], along[b]);
+        if hi - lo >= 2.0 * half_gap {
+            return None;
+        }
+        let shift = 0.5 * (lo + hi);
+        if shift.abs() < 5e-4 {
+            return None;
+        }
+        let moved = Pose::from_parts(
+            pose.translation + pose.transform_vector(Vec3::Y) * shift,
+            pose.rotation,
+        );
+        (rejected(test, &moved).is_none() && !self.finger_hidden(&moved)).then_some(moved)
+    }
+
     /// Whether a finger of the gripper at `pose` lies under an observed surface (the
     /// grid test's prior, checked on points before any grid is extracted).
     fn finger_hidden(&self, pose: &Pose) -> bool {
@@ -904,26 +988,31 @@ impl World<'_> {
                 let chunk = &passed[at..(at + want).min(passed.len())];
                 at += chunk.len();
                 let te = Instant::now();
-                let grids: Vec<Option<Pyramid>> = chunk
+                // Centred only here, where a pose is about to cost a grid anyway.
+                let grids: Vec<Option<(Pose, Pyramid)>> = chunk
                     .par_iter()
                     .map(|(_, pose)| {
-                        let g = self.obs.extract(pose, self.spec);
+                        let pose = match self.params.centre {
+                            true => self.centred(&test, pose).unwrap_or(*pose),
+                            false => *pose,
+                        };
+                        let g = self.obs.extract(&pose, self.spec);
                         if self.body.may_collide(
                             &g,
-                            pose,
+                            &pose,
                             self.plane.as_ref(),
                             self.band,
                             self.completed.as_ref(),
                         ) {
                             return Ok(None);
                         }
-                        Pyramid::from_finest(self.spec, g).map(Some)
+                        Pyramid::from_finest(self.spec, g).map(|g| Some((pose, g)))
                     })
                     .collect::<Result<_, graspmatch_core::CoreError>>()?;
                 out.extraction += te.elapsed();
-                for (&(c, pose), g) in chunk.iter().zip(grids) {
+                for (&(c, _), g) in chunk.iter().zip(grids) {
                     match g {
-                        Some(g) if out.grasps.len() < budget => {
+                        Some((pose, g)) if out.grasps.len() < budget => {
                             out.tallies[c].kept += 1;
                             out.grasps.push((c, pose));
                             out.pyramids.push(g);

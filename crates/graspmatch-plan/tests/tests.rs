@@ -471,3 +471,51 @@ fn a_calibration_reading_the_nearby_score_plans_by_its_screen_and_the_nearby_sco
         assert!((0.0..=1.0).contains(&n));
     }
 }
+
+#[test]
+fn candidates_close_centred_on_the_part_between_the_fingers() {
+    // A standing can, seen once: every chord of it along a horizontal closing axis is
+    // centred on its axis, so a centred candidate's centre lies on the vertical plane
+    // through the axis across the closing direction. Placed through sampled surface points
+    // as they are, most would not be.
+    let spec = GridSpec::zhang2011();
+    let gripper = Gripper::pr2();
+    let (radius, centre) = (0.025, Vec3::new(0.01, -0.02, 0.0));
+    let can = Mesh::cylinder(radius, 0.1, 48).translated(centre);
+    let obs = view_of(&can, Vec3::new(0.45, -0.3, 0.45), 3);
+    let offsets = |centre_on: bool| -> Vec<f32> {
+        let params = PlanParams {
+            candidates: 150,
+            centre: centre_on,
+            ..PlanParams::default()
+        };
+        let c = graspmatch_plan::candidates(&obs, &spec, &gripper, &params).expect("candidates");
+        c.grasps
+            .iter()
+            .filter_map(|(_, pose)| {
+                let y = pose.transform_vector(Vec3::Y);
+                (y.z.abs() < 0.1).then(|| {
+                    let y = Vec3::new(y.x, y.y, 0.0).normalize();
+                    let d = pose.translation - centre;
+                    Vec3::new(d.x, d.y, 0.0).dot(y).abs()
+                })
+            })
+            .collect()
+    };
+    let share_centred =
+        |o: &[f32]| o.iter().filter(|&&e| e < 0.003).count() as f32 / o.len() as f32;
+    let (on, off) = (offsets(true), offsets(false));
+    assert!(
+        on.len() > 20 && off.len() > 20,
+        "{} and {}",
+        on.len(),
+        off.len()
+    );
+    eprintln!(
+        "within 3 mm of the axis: {:.2} centred, {:.2} as sampled",
+        share_centred(&on),
+        share_centred(&off)
+    );
+    assert!(share_centred(&on) > 0.9, "{:?}", on);
+    assert!(share_centred(&off) < 0.6, "{:?}", off);
+}

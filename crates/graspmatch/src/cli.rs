@@ -653,6 +653,11 @@ pub struct PlanExperimentArgs {
     /// tell objects the gripper cannot hold at all from the planner's misses (0: not asked)
     #[arg(long, default_value_t = 48)]
     pub holdable_tries: usize,
+    /// Also write each scene into this folder (`scene-NNN/`: depth.png, intrinsics.json,
+    /// camera_pose.json as `scan` writes them, the true meshes placed as object-K.stl, and
+    /// result.json with the grasps executed), to replay one with `plan --depth`.
+    #[arg(long)]
+    pub save_scenes: Option<PathBuf>,
     /// Grasps executed per scene, best first.
     #[arg(long, default_value_t = 5)]
     pub top: usize,

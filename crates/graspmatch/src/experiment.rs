@@ -172,6 +172,7 @@ pub fn run(cmd: ExperimentCommand) -> anyhow::Result<()> {
                         views: a.views,
                         clutter_scenes: a.clutter,
                         holdable_tries: a.holdable_tries,
+                        save_scenes: a.save_scenes.clone(),
                         top: a.top,
                         noise: a.noise.model(),
                         seed: a.seed,

@@ -850,6 +850,8 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
         "8",
         "--out-dir",
         s(&out),
+        "--save-scenes",
+        s(&out.join("scenes")),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let report: serde_json::Value =
@@ -857,6 +859,47 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
             .expect("json");
     let scenes = report["scenes"].as_array().expect("scenes");
     assert_eq!(scenes.len(), 3, "two single scenes and one of clutter");
+    // Each scene saved: its result as in the report, its true meshes, and a view that
+    // `plan` reads back.
+    for (k, sc) in scenes.iter().enumerate() {
+        let dir = out.join("scenes").join(format!("scene-{k:03}"));
+        let saved: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join("result.json")).expect("result"))
+                .expect("json");
+        assert_eq!(&saved, sc);
+        let objects = sc["objects"].as_array().expect("objects").len();
+        for o in 0..objects {
+            let mesh = Mesh::load(&dir.join(format!("object-{o}.stl")), 1.0).expect("mesh");
+            assert!(
+                mesh.bounds().0.z > -1e-3,
+                "scene {k}: object {o} under the table"
+            );
+        }
+        assert!(!dir.join(format!("object-{objects}.stl")).exists());
+    }
+    let replay = out.join("scenes").join("scene-000");
+    let o = graspmatch(&[
+        "plan",
+        "--db",
+        s(&db),
+        "--depth",
+        s(&replay.join("depth.png")),
+        "--intrinsics",
+        s(&replay.join("intrinsics.json")),
+        "--camera-pose",
+        s(&replay.join("camera_pose.json")),
+        "--candidates",
+        "60",
+        "--write-empty",
+        "--out",
+        s(&replay.join("grasps.json")),
+    ]);
+    assert!(
+        matches!(o.status.code(), Some(0 | 3)),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(replay.join("grasps.json").exists());
     assert_eq!(scenes[2]["clutter"], serde_json::json!(true));
     for sc in scenes {
         let grasps = sc["grasps"].as_array().expect("grasps");
