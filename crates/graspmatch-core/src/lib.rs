@@ -67,7 +67,7 @@ pub use error::CoreError;
 pub use grid::{TriGrid, words_for};
 pub use gripper::{Aabb, Gripper, GripperBoxes, GripperMask};
 pub use index::CoarseIndex;
-pub use matcher::{Evaluation, MatchMode, Matcher, Neighbour, Status};
+pub use matcher::{EXHAUSTIVE_GROUP, Evaluation, MatchMode, Matcher, Neighbour, Status};
 pub use pyramid::Pyramid;
 pub use score::NeighbourWeight;
 pub use spec::GridSpec;

@@ -283,11 +283,23 @@ impl<'a> Matcher<'a> {
             MatchMode::Exhaustive => {
                 let copies = self.copies(q);
                 let qs: Vec<&Pyramid> = std::iter::once(q).chain(copies.iter()).collect();
-                self.exhaustive_pool_copies(&qs, self.config.neighbours(), excluded)
+                self.exhaustive_pool_copies(&qs, &[qs.len()], self.config.neighbours(), excluded)
+                    .pop()
+                    .unwrap_or_default()
             }
         };
+        Ok(self.scored(pool, known_fraction))
+    }
+
+    /// The evaluation of a query whose neighbour pool is `pool` (nearest first).
+    fn scored(&self, pool: Vec<(u32, f64)>, known_fraction: f64) -> Evaluation {
         if pool.is_empty() {
-            return Ok(fallback(Status::NoMatch));
+            return Evaluation {
+                score: self.config.fallback_score,
+                status: Status::NoMatch,
+                known_fraction,
+                neighbours: Vec::new(),
+            };
         }
         let distances: Vec<f64> = pool.iter().map(|&(_, d)| d).collect();
         let weights = self.config.neighbour_weight.weights(&distances);
@@ -303,12 +315,12 @@ impl<'a> Matcher<'a> {
             .collect();
         let score = graspable_score(neighbours.iter().map(|n| (n.weight, n.label as f64)))
             .unwrap_or(self.config.fallback_score);
-        Ok(Evaluation {
+        Evaluation {
             score,
             status: Status::Matched,
             known_fraction,
             neighbours,
-        })
+        }
     }
 
     /// Why `q` is scored without reading the database, if it is:
@@ -347,10 +359,55 @@ impl<'a> Matcher<'a> {
         queries: &[Pyramid],
         mode: MatchMode,
     ) -> Result<Vec<Evaluation>, CoreError> {
-        queries
-            .par_iter()
-            .map(|q| self.evaluate_with(q, mode))
-            .collect()
+        match mode {
+            MatchMode::Pruned => queries
+                .par_iter()
+                .map(|q| self.evaluate_with(q, mode))
+                .collect(),
+            // A group of queries shares each pass over the database (as FAISS's flat scan
+            // blocks its queries): a block of entries is compared with every query of the
+            // group while it is in cache, so the group reads the database once, not once
+            // a query. The same sums in the same order: the same results.
+            MatchMode::Exhaustive => {
+                let groups: Vec<Vec<Evaluation>> = queries
+                    .par_chunks(EXHAUSTIVE_GROUP)
+                    .map(|group| self.exhaustive_group(group))
+                    .collect::<Result<_, _>>()?;
+                Ok(groups.into_iter().flatten().collect())
+            }
+        }
+    }
+
+    /// [`evaluate_with`](Self::evaluate_with) in [`MatchMode::Exhaustive`] of every query
+    /// of `group`, in one pass over the database.
+    fn exhaustive_group(&self, group: &[Pyramid]) -> Result<Vec<Evaluation>, CoreError> {
+        let mut out: Vec<Option<Evaluation>> = Vec::with_capacity(group.len());
+        let mut copies: Vec<Vec<Pyramid>> = Vec::new();
+        let mut scanned: Vec<(usize, f64)> = Vec::new();
+        for (i, q) in group.iter().enumerate() {
+            self.check_query(q)?;
+            let known_fraction = q.finest().known_fraction();
+            match self.unmatched_status(q) {
+                Some(_) => out.push(Some(self.evaluate_with(q, MatchMode::Exhaustive)?)),
+                None => {
+                    out.push(None);
+                    copies.push(self.copies(q));
+                    scanned.push((i, known_fraction));
+                }
+            }
+        }
+        let mut qs: Vec<&Pyramid> = Vec::new();
+        let mut counts = Vec::with_capacity(scanned.len());
+        for (&(i, _), c) in scanned.iter().zip(&copies) {
+            qs.push(&group[i]);
+            qs.extend(c.iter());
+            counts.push(1 + c.len());
+        }
+        let pools = self.exhaustive_pool_copies(&qs, &counts, self.config.neighbours(), 0..0);
+        for ((i, known_fraction), pool) in scanned.into_iter().zip(pools) {
+            out[i] = Some(self.scored(pool, known_fraction));
+        }
+        Ok(out.into_iter().flatten().collect())
     }
 
     /// The pruned neighbour pool of `q`: `(entry, d)` nearest first. `q` must have the
@@ -639,7 +696,9 @@ impl<'a> Matcher<'a> {
         k: usize,
         excluded: std::ops::Range<u32>,
     ) -> Vec<(u32, f64)> {
-        self.exhaustive_pool_copies(&[q], k, excluded)
+        self.exhaustive_pool_copies(&[q], &[1], k, excluded)
+            .pop()
+            .unwrap_or_default()
     }
 
     /// The exact `k` nearest entries by the smallest distance to any of the query's copies
@@ -648,12 +707,16 @@ impl<'a> Matcher<'a> {
     /// nearest merged, each entry at its smallest distance (an entry among the `k` nearest
     /// by its smallest distance is among the `k` nearest of the copy that gives it); the
     /// property tests hold it to the plain minimum over copies of every entry.
+    /// The exhaustive neighbour pools of several queries in one pass over the database:
+    /// `qs` holds each query followed by its symmetric copies, `per_query[j]` pyramids for
+    /// query `j`; each query's pool takes every entry at its nearest copy.
     fn exhaustive_pool_copies(
         &self,
         qs: &[&Pyramid],
+        per_query: &[usize],
         k: usize,
         excluded: std::ops::Range<u32>,
-    ) -> Vec<(u32, f64)> {
+    ) -> Vec<Vec<(u32, f64)>> {
         let n = self.db.len();
         // d of every (entry, copy), summed coarse to fine like `total_distance`, one level
         // at a time: each level's slice is streamed from memory once, in order, a block of
@@ -685,31 +748,36 @@ impl<'a> Matcher<'a> {
                 }
             }
         }
-        let mut top = TopK::new(k.max(1));
-        for entry in 0..n {
-            if excluded.contains(&(entry as u32)) {
-                continue;
+        let mut pools = Vec::with_capacity(per_query.len());
+        let mut start = 0;
+        for &m in per_query {
+            let mut top = TopK::new(k.max(1));
+            for entry in 0..n {
+                if excluded.contains(&(entry as u32)) {
+                    continue;
+                }
+                let at = entry * copies + start;
+                let d = d[at..at + m].iter().copied().fold(f64::INFINITY, f64::min);
+                top.offer(Ranked {
+                    key: d,
+                    cand: Candidate {
+                        entry: entry as u32,
+                        copy: 0,
+                        running: d,
+                    },
+                });
             }
-            let d = d[entry * copies..(entry + 1) * copies]
-                .iter()
-                .copied()
-                .fold(f64::INFINITY, f64::min);
-            top.offer(Ranked {
-                key: d,
-                cand: Candidate {
-                    entry: entry as u32,
-                    copy: 0,
-                    running: d,
-                },
+            start += m;
+            pools.push(match k {
+                0 => Vec::new(),
+                _ => top
+                    .into_sorted()
+                    .into_iter()
+                    .map(|r| (r.cand.entry, r.key))
+                    .collect(),
             });
         }
-        if k == 0 {
-            return Vec::new();
-        }
-        top.into_sorted()
-            .into_iter()
-            .map(|r| (r.cand.entry, r.key))
-            .collect()
+        pools
     }
 
     /// The total distance `d = Σ_j w_j b_j` between `q` and entry `entry`, summed coarse to
@@ -740,6 +808,12 @@ const PREFETCH_AHEAD: usize = 4;
 /// Entries of one level the exhaustive scan compares with every copy of a query before it
 /// moves on: 16 finest grids of perfect information are 128 KiB, well inside a core's L2.
 const EXHAUSTIVE_BLOCK: usize = 16;
+
+/// Queries [`Matcher::evaluate_many`] scans the database for together in
+/// [`MatchMode::Exhaustive`]: a block of entries read once serves them all, so that two
+/// threads no longer each stream the whole database once a query (their memory traffic,
+/// not the kernel, bounded the scan); 8 queries' finest grids with the block still fit L2.
+pub const EXHAUSTIVE_GROUP: usize = 8;
 
 /// Asks the CPU to start loading the first cache lines of `words`: candidates are visited
 /// best-first, in no memory order, so each entry's block would otherwise start with a

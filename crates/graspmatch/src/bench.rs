@@ -33,6 +33,13 @@ struct MatchFigures {
     exhaustive_bytes_per_s: f64,
     memory_read_bytes_per_s: f64,
     exhaustive_vs_memory: f64,
+    /// The exhaustive scan one query a pass (each query streams the whole database, as
+    /// `evaluate` of a single grasp does), bytes compared per second.
+    exhaustive_single_pass_bytes_per_s: f64,
+    /// The same against the memory read bandwidth.
+    exhaustive_single_pass_vs_memory: f64,
+    /// Queries that share a pass over the database in `evaluate_many`.
+    exhaustive_group: usize,
     bytes_per_entry: f64,
     matched_fraction: f64,
     mean_neighbours: f64,
@@ -298,7 +305,22 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
             .filter(|n| p.neighbours.iter().any(|m| m.entry == n.entry))
             .count();
     }
+    // One query a pass, for comparison: each streams the whole database.
+    let mut single_s = f64::INFINITY;
+    for _ in 0..3 {
+        let t = Instant::now();
+        let run = all.install(|| {
+            eq.par_iter()
+                .map(|q| matcher.evaluate_with(q, MatchMode::Exhaustive))
+                .collect::<Result<Vec<_>, _>>()
+        })?;
+        single_s = single_s.min(t.elapsed().as_secs_f64());
+        if run != exhaustive {
+            bail!("internal error: the grouped exhaustive scan differs from one query a pass");
+        }
+    }
     let grid_bytes = view.grid_bytes_per_entry() as f64;
+    let single_bps = eq.len() as f64 / single_s * grid_bytes * db_len as f64;
     let exhaustive_qps = eq.len() as f64 / ex_s;
     let exhaustive_bps = exhaustive_qps * grid_bytes * db_len as f64;
 
@@ -345,6 +367,9 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
         exhaustive_bytes_per_s: exhaustive_bps,
         memory_read_bytes_per_s: mem_bps,
         exhaustive_vs_memory: exhaustive_bps / mem_bps,
+        exhaustive_single_pass_bytes_per_s: single_bps,
+        exhaustive_single_pass_vs_memory: single_bps / mem_bps,
+        exhaustive_group: graspmatch_core::EXHAUSTIVE_GROUP,
         bytes_per_entry: grid_bytes + 4.0,
         matched_fraction: matched as f64 / qs.len() as f64,
         mean_neighbours: neighbours as f64 / qs.len() as f64,
@@ -414,16 +439,22 @@ fn print_table(f: &MatchFigures, good: usize, setting: &str) {
         f.reference_queries_per_s, f.speedup_vs_reference
     );
     println!(
-        "  exhaustive, {} thr.   {:>10.1} queries/s = {:.2} GB/s scanned",
+        "  exhaustive, {} thr.   {:>10.1} queries/s = {:.2} GB/s compared ({} queries share each pass over the database)",
         f.threads,
         f.exhaustive_queries_per_s,
-        gb(f.exhaustive_bytes_per_s)
+        gb(f.exhaustive_bytes_per_s),
+        f.exhaustive_group
     );
     println!(
-        "  memory read          {:>10.2} GB/s ({} threads); exhaustive scan at {:.0}% of it",
+        "  one query a pass     {:>10.2} GB/s compared",
+        gb(f.exhaustive_single_pass_bytes_per_s)
+    );
+    println!(
+        "  memory read          {:>10.2} GB/s ({} threads); exhaustive scan at {:.0}% of it ({:.0}% one query a pass)",
         gb(f.memory_read_bytes_per_s),
         f.threads,
-        100.0 * f.exhaustive_vs_memory
+        100.0 * f.exhaustive_vs_memory,
+        100.0 * f.exhaustive_single_pass_vs_memory
     );
     println!(
         "  matched              {:.1}% of queries, {:.1} neighbours on average",

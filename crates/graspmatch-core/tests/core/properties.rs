@@ -441,3 +441,48 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// `evaluate_many` in exhaustive mode scans the database once for a group of queries:
+    /// every evaluation equals the query's own scan, and its pool the reference's, with or
+    /// without symmetric copies, the collision veto on or off, and groups of any size
+    /// (queries with no known cell are scored without a scan among the others).
+    #[test]
+    fn exhaustive_groups_equal_one_scan_a_query(
+        entries in prop::collection::vec((kind(), any::<u64>(), any::<bool>()), 1..30),
+        queries in prop::collection::vec((kind(), any::<u64>(), any::<bool>()), 1..20),
+        keeps in [1usize..30, 1usize..30, 1usize..30, 1usize..30],
+        symmetric: bool, veto: bool,
+    ) {
+        let mut config = small_config(keeps, [800.0, 200.0, 100.0, 40.0], false, false);
+        if symmetric {
+            config.symmetry = graspmatch_core::Symmetry::HalfTurnAndMirrors;
+        }
+        config.collision_veto = veto;
+        let db = small_setup(&entries, &config);
+        let view = db.view();
+        let m = Matcher::new(view.clone(), config.clone(), &Gripper::pr2()).expect("matcher");
+        let spec = config.spec().expect("spec");
+        let qs: Vec<Pyramid> = queries
+            .iter()
+            .map(|&(k, s, unknown)| {
+                let g = if unknown { TriGrid::unknown(12) } else { grid(12, k, s) };
+                Pyramid::from_finest(&spec, g).expect("shape")
+            })
+            .collect();
+        let many = m.evaluate_many(&qs, MatchMode::Exhaustive).expect("eval");
+        prop_assert_eq!(many.len(), qs.len());
+        for (q, got) in qs.iter().zip(&many) {
+            let one = m.evaluate_with(q, MatchMode::Exhaustive).expect("eval");
+            prop_assert_eq!(got, &one);
+            if !symmetric && got.status == graspmatch_core::Status::Matched {
+                let k = config.neighbours();
+                let want = reference::exhaustive(&config, m.mask(), &view, q.levels(), k);
+                let pool: Vec<(u32, f64)> = got.neighbours.iter().map(|n| (n.entry, n.distance)).collect();
+                prop_assert_eq!(pool, want);
+            }
+        }
+    }
+}
