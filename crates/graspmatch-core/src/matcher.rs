@@ -369,8 +369,10 @@ impl<'a> Matcher<'a> {
             // group while it is in cache, so the group reads the database once, not once
             // a query. The same sums in the same order: the same results.
             MatchMode::Exhaustive => {
+                let per_query = self.config.symmetry.flips().len();
+                let group = (EXHAUSTIVE_GROUP / per_query).max(1);
                 let groups: Vec<Vec<Evaluation>> = queries
-                    .par_chunks(EXHAUSTIVE_GROUP)
+                    .par_chunks(group)
                     .map(|group| self.exhaustive_group(group))
                     .collect::<Result<_, _>>()?;
                 Ok(groups.into_iter().flatten().collect())
@@ -809,10 +811,12 @@ const PREFETCH_AHEAD: usize = 4;
 /// moves on: 16 finest grids of perfect information are 128 KiB, well inside a core's L2.
 const EXHAUSTIVE_BLOCK: usize = 16;
 
-/// Queries [`Matcher::evaluate_many`] scans the database for together in
-/// [`MatchMode::Exhaustive`]: a block of entries read once serves them all, so that two
-/// threads no longer each stream the whole database once a query (their memory traffic,
-/// not the kernel, bounded the scan); 8 queries' finest grids with the block still fit L2.
+/// Query pyramids (queries times their symmetric copies) [`Matcher::evaluate_many`] scans
+/// the database for together in [`MatchMode::Exhaustive`]: a block of entries read once
+/// serves them all, so that two threads no longer each stream the whole database once a
+/// query (their memory traffic, not the kernel, bounded the scan); 8 finest grids with the
+/// block still fit L2 (8 queries of the paper's settings, 2 with four copies each: 8 queries
+/// of four copies measured 7.4 against 8.2 GB/s one query a pass).
 pub const EXHAUSTIVE_GROUP: usize = 8;
 
 /// Asks the CPU to start loading the first cache lines of `words`: candidates are visited
