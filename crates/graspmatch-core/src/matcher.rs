@@ -369,20 +369,30 @@ impl<'a> Matcher<'a> {
             // group while it is in cache, so the group reads the database once, not once
             // a query. The same sums in the same order: the same results.
             MatchMode::Exhaustive => {
-                let per_query = self.config.symmetry.flips().len();
-                let group = (EXHAUSTIVE_GROUP / per_query).max(1);
                 let groups: Vec<Vec<Evaluation>> = queries
-                    .par_chunks(group)
-                    .map(|group| self.exhaustive_group(group))
+                    .par_chunks(self.exhaustive_group(queries.len()))
+                    .map(|group| self.exhaustive_scan_group(group))
                     .collect::<Result<_, _>>()?;
                 Ok(groups.into_iter().flatten().collect())
             }
         }
     }
 
+    /// How many of `queries` queries [`evaluate_many`](Self::evaluate_many) scans the
+    /// database for together in [`MatchMode::Exhaustive`] on the current rayon pool:
+    /// [`EXHAUSTIVE_GROUP`] query pyramids (with their symmetric copies), and no fewer
+    /// groups than threads while there are queries to share.
+    pub fn exhaustive_group(&self, queries: usize) -> usize {
+        let per_query = self.config.symmetry.flips().len();
+        let threads = rayon::current_num_threads().max(1);
+        (EXHAUSTIVE_GROUP / per_query)
+            .min(queries.div_ceil(threads))
+            .max(1)
+    }
+
     /// [`evaluate_with`](Self::evaluate_with) in [`MatchMode::Exhaustive`] of every query
     /// of `group`, in one pass over the database.
-    fn exhaustive_group(&self, group: &[Pyramid]) -> Result<Vec<Evaluation>, CoreError> {
+    fn exhaustive_scan_group(&self, group: &[Pyramid]) -> Result<Vec<Evaluation>, CoreError> {
         let mut out: Vec<Option<Evaluation>> = Vec::with_capacity(group.len());
         let mut copies: Vec<Vec<Pyramid>> = Vec::new();
         let mut scanned: Vec<(usize, f64)> = Vec::new();

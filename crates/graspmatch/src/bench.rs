@@ -369,8 +369,7 @@ pub fn run(args: BenchMatchArgs) -> anyhow::Result<()> {
         exhaustive_vs_memory: exhaustive_bps / mem_bps,
         exhaustive_single_pass_bytes_per_s: single_bps,
         exhaustive_single_pass_vs_memory: single_bps / mem_bps,
-        exhaustive_group: (graspmatch_core::EXHAUSTIVE_GROUP / config.symmetry.flips().len())
-            .max(1),
+        exhaustive_group: all.install(|| matcher.exhaustive_group(eq.len())),
         bytes_per_entry: grid_bytes + 4.0,
         matched_fraction: matched as f64 / qs.len() as f64,
         mean_neighbours: neighbours as f64 / qs.len() as f64,

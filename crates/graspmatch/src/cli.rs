@@ -365,8 +365,8 @@ pub struct BenchPlanArgs {
     /// A database; without it, a synthetic one of --db-grids grids.
     #[arg(long)]
     pub db: Option<PathBuf>,
-    /// Size of the synthetic database.
-    #[arg(long, default_value_t = 13_225)]
+    /// Size of the synthetic database (grids; `--grids` is the same).
+    #[arg(long, visible_alias = "grids", default_value_t = 13_225)]
     pub db_grids: usize,
     /// Candidates to score.
     #[arg(long, default_value_t = 500)]

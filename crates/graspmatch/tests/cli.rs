@@ -76,12 +76,12 @@ fn bench_match_json_has_the_tracked_figures() {
     let o = graspmatch(&[
         "bench",
         "match",
-        "--db-grids",
+        "--grids",
         "60",
         "--queries",
         "12",
         "--exhaustive-queries",
-        "3",
+        "11",
         "--reference-queries",
         "2",
         "--json",
@@ -94,12 +94,19 @@ fn bench_match_json_has_the_tracked_figures() {
         "queries_per_s",
         "reference_queries_per_s",
         "exhaustive_bytes_per_s",
+        "exhaustive_single_pass_bytes_per_s",
         "memory_read_bytes_per_s",
         "bytes_per_entry",
     ] {
         assert!(v[key].as_f64().is_some_and(|x| x > 0.0), "{key}: {v}");
     }
     assert_eq!(v["db_grids"], 60);
+    // Groups of several queries share a pass, and the benchmark checks them against one
+    // scan a query (it fails otherwise).
+    assert!(
+        v["exhaustive_group"].as_u64().is_some_and(|g| (2..=8).contains(&g)),
+        "{v}"
+    );
     let ix = &v["index"];
     assert_eq!(ix["same_results"], true, "{v}");
     for key in [
