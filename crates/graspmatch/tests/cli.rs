@@ -104,7 +104,9 @@ fn bench_match_json_has_the_tracked_figures() {
     // Groups of several queries share a pass, and the benchmark checks them against one
     // scan a query (it fails otherwise).
     assert!(
-        v["exhaustive_group"].as_u64().is_some_and(|g| (2..=8).contains(&g)),
+        v["exhaustive_group"]
+            .as_u64()
+            .is_some_and(|g| (2..=8).contains(&g)),
         "{v}"
     );
     let ix = &v["index"];
