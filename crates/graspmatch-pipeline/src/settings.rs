@@ -66,11 +66,27 @@ pub fn config_for_db(
 }
 
 /// The calibration `db` records (`db calibrate`), if any; one that cannot be read is an
-/// error naming the database.
+/// error naming the database. One that reads features this version does not know (fitted
+/// by a newer graspmatch) is passed over with a warning, so that the database is scored as
+/// an uncalibrated one ([`score_for_db`] refuses `--score probability` on it, naming them).
 pub fn calibration_for_db(db: &Database) -> Result<Option<Calibration>, PipelineError> {
     let Some(v) = db.metadata().build.get("calibration") else {
         return Ok(None);
     };
+    let newer = unknown_features(v);
+    if !newer.is_empty() {
+        static WARNED: std::sync::Once = std::sync::Once::new();
+        WARNED.call_once(|| {
+            tracing::warn!(
+                "{}: its calibration reads features this version does not know ({}); scoring \
+                 it as an uncalibrated database (a newer graspmatch fitted it: upgrade, or \
+                 recalibrate with `graspmatch db calibrate`)",
+                db.path().display(),
+                newer.join(", ")
+            )
+        });
+        return Ok(None);
+    }
     serde_json::from_value::<Calibration>(v.clone())
         .map_err(|e| e.to_string())
         .and_then(|c| c.validated().map_err(|e| e.to_string()))
@@ -81,6 +97,39 @@ pub fn calibration_for_db(db: &Database) -> Result<Option<Calibration>, Pipeline
                 db.path().display()
             ))
         })
+}
+
+/// The features `db`'s calibration reads (or its screen does) that this version does not
+/// know: a newer graspmatch fitted it, and [`calibration_for_db`] passes it over.
+pub fn newer_calibration_features(db: &Database) -> Vec<String> {
+    db.metadata()
+        .build
+        .get("calibration")
+        .map(unknown_features)
+        .unwrap_or_default()
+}
+
+/// The feature names of a recorded calibration (and of its screen) that this version does
+/// not know.
+fn unknown_features(v: &serde_json::Value) -> Vec<String> {
+    let known = |name: &str| {
+        graspmatch_core::Feature::ALL
+            .iter()
+            .any(|f| f.name() == name)
+    };
+    let mut out: Vec<String> = Vec::new();
+    let mut at = Some(v);
+    while let Some(record) = at {
+        if let Some(features) = record.get("features").and_then(|f| f.as_array()) {
+            for name in features.iter().filter_map(|f| f.as_str()) {
+                if !known(name) && !out.iter().any(|o| o == name) {
+                    out.push(name.to_string());
+                }
+            }
+        }
+        at = record.get("screen");
+    }
+    out
 }
 
 /// Which score a grasp is given.
@@ -127,6 +176,14 @@ pub fn score_for_db(asked: Option<ScoreKind>, db: &Database) -> Result<ScoreKind
         }
     });
     if score == ScoreKind::Probability && !calibrated {
+        let newer = newer_calibration_features(db);
+        if !newer.is_empty() {
+            return Err(PipelineError::Invalid(format!(
+                "{}: --score probability: its calibration reads features this version does not know ({}); upgrade graspmatch or recalibrate it (graspmatch db calibrate)",
+                db.path().display(),
+                newer.join(", ")
+            )));
+        }
         return Err(PipelineError::Invalid(format!(
             "{}: --score probability needs a calibrated database (graspmatch db calibrate)",
             db.path().display()

@@ -131,7 +131,17 @@ fn info(db: &Database) -> anyhow::Result<()> {
                 println!("  plan ranks  by p = {s}");
             }
         }
-        Ok(None) => println!("calibration   none (graspmatch db calibrate)"),
+        Ok(None) => {
+            let newer = graspmatch_pipeline::settings::newer_calibration_features(db);
+            if newer.is_empty() {
+                println!("calibration   none (graspmatch db calibrate)");
+            } else {
+                println!(
+                    "calibration   by a newer version (reads {}): not used by this one",
+                    newer.join(", ")
+                );
+            }
+        }
         Err(e) => println!("calibration   unreadable: {e}"),
     }
     let mut held = vec![0usize; m.sources.len()];
@@ -359,7 +369,7 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
         }
         // A database cached by an earlier version keeps its model, which does not read all
         // that the current one does: valid, but it ranks and calibrates worse.
-        if !current {
+        if !current && graspmatch_pipeline::settings::newer_calibration_features(&db).is_empty() {
             eprintln!(
                 "graspmatch db default: {}: calibrated by an earlier version (its model does \
                  not read all the current one does: the object's lever, the score at nearby \

@@ -207,6 +207,37 @@ mod tests {
             plan_score_for_db(Some(ScoreKind::Matching), &with_scene).expect("score"),
             ScoreKind::Matching
         );
+        // A calibration fitted by a newer version (a feature this one does not know): the
+        // database is scored as an uncalibrated one, and asking for the probability says why.
+        let mut future = serde_json::to_value(&calibration).expect("json");
+        future["features"] = serde_json::json!(["matching", "a_feature_of_the_future"]);
+        future["weights"] = serde_json::json!([4.0, 1.0]);
+        let newer = db_with(
+            "newer",
+            serde_json::json!({ "matching": paper, "settings_version": SETTINGS_VERSION,
+                "calibration": future }),
+        );
+        assert_eq!(calibration_for_db(&newer).expect("passed over"), None);
+        assert_eq!(
+            score_for_db(None, &newer).expect("score"),
+            ScoreKind::Hybrid
+        );
+        let e = score_for_db(Some(ScoreKind::Probability), &newer)
+            .expect_err("the probability of a model it cannot read")
+            .to_string();
+        assert!(
+            e.contains("a_feature_of_the_future") && e.contains("gm-params-"),
+            "{e}"
+        );
+        // A feature it knows but a record it cannot read is still an error.
+        let mut odd = serde_json::to_value(&calibration).expect("json");
+        odd["weights"] = serde_json::json!(["four"]);
+        let odd = db_with(
+            "odd-calibration",
+            serde_json::json!({ "matching": paper, "settings_version": SETTINGS_VERSION,
+                "calibration": odd }),
+        );
+        assert!(calibration_for_db(&odd).is_err());
         // No record: the default. An unreadable record: an error naming the file.
         let bare = db_with("bare", serde_json::json!({}));
         assert_eq!(load_for_db(&none(), &bare).expect("bare"), recommended);
