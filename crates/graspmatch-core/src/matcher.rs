@@ -713,15 +713,13 @@ impl<'a> Matcher<'a> {
             .unwrap_or_default()
     }
 
-    /// The exact `k` nearest entries by the smallest distance to any of the query's copies
-    /// `qs`, in one pass over the database: each entry is read from memory once and
-    /// compared with every copy while it is in cache. The same pool as each copy's `k`
-    /// nearest merged, each entry at its smallest distance (an entry among the `k` nearest
-    /// by its smallest distance is among the `k` nearest of the copy that gives it); the
-    /// property tests hold it to the plain minimum over copies of every entry.
-    /// The exhaustive neighbour pools of several queries in one pass over the database:
-    /// `qs` holds each query followed by its symmetric copies, `per_query[j]` pyramids for
-    /// query `j`; each query's pool takes every entry at its nearest copy.
+    /// The exact `k` nearest entries of each of several queries, in one pass over the
+    /// database: `qs` holds each query followed by its symmetric copies, `per_query[j]`
+    /// pyramids for query `j`. Each entry is read from memory once and compared with every
+    /// pyramid while it is in cache. A query's pool is each of its copies' `k` nearest
+    /// merged, each entry at its smallest distance (an entry among the `k` nearest by its
+    /// smallest distance is among the `k` nearest of the copy that gives it); the property
+    /// tests hold it to the plain minimum over copies of every entry.
     fn exhaustive_pool_copies(
         &self,
         qs: &[&Pyramid],

@@ -325,16 +325,7 @@ pub fn rejected(t: &PointTest<'_>, pose: &Pose) -> Option<Reject> {
     // from all the boxes is skipped untested.
     let slack = index.bucket_reach();
     let grown = boxes.all().map(|b| b.grown(slack));
-    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-    for b in boxes.all() {
-        for c in 0..8 {
-            let corner = Vec3::from(std::array::from_fn(|a| {
-                if c >> a & 1 == 1 { b.max[a] } else { b.min[a] }
-            }));
-            let w = pose.transform_point(corner);
-            (lo, hi) = (lo.min(w), hi.max(w));
-        }
-    }
+    let (lo, hi) = world_bounds(pose, &boxes.all());
     // Rounding in the transform: a point on a box's face may land a hair outside.
     let (lo, hi) = (lo - Vec3::splat(1e-5), hi + Vec3::splat(1e-5));
     index.in_box(lo, hi, |centre, ids| {
@@ -396,6 +387,22 @@ pub fn rejected(t: &PointTest<'_>, pose: &Pose) -> Option<Reject> {
         }
     }
     None
+}
+
+/// The world-frame bounds of `boxes` (gripper frame) at `pose`: the box around their
+/// corners, metres.
+fn world_bounds(pose: &Pose, boxes: &[graspmatch_core::Aabb]) -> (Vec3, Vec3) {
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for b in boxes {
+        for c in 0..8 {
+            let corner = Vec3::from(std::array::from_fn(|a| {
+                if c >> a & 1 == 1 { b.max[a] } else { b.min[a] }
+            }));
+            let w = pose.transform_point(corner);
+            (lo, hi) = (lo.min(w), hi.max(w));
+        }
+    }
+    (lo, hi)
 }
 
 /// The candidates the planner scores: collision-free grasps on the observed objects,
@@ -823,22 +830,17 @@ impl World<'_> {
         let half_gap = region.max[1];
         let reach = half_gap + self.gripper.finger_thickness_m + 0.02;
         let gap = self.gripper.finger_thickness_m;
+        let band = graspmatch_core::Aabb {
+            min: [-hx, -reach, -hz],
+            max: [hx, reach, hz],
+        };
+        let (lo, hi) = world_bounds(pose, &[band]);
         let mut along: Vec<f32> = Vec::new();
         let mut collect = |pts: &[Vec3], index: &PointIndex| {
-            let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-            for c in 0..8 {
-                let corner = Vec3::new(
-                    if c & 1 == 1 { hx } else { -hx },
-                    if c & 2 == 2 { reach } else { -reach },
-                    if c & 4 == 4 { hz } else { -hz },
-                );
-                let w = pose.transform_point(corner);
-                (lo, hi) = (lo.min(w), hi.max(w));
-            }
             index.in_box(lo, hi, |_, ids| {
                 for &i in ids {
                     let p = pose.inverse_transform_point(pts[i as usize]);
-                    if p.x.abs() <= hx && p.z.abs() <= hz && p.y.abs() <= reach {
+                    if band.contains(p.to_array()) {
                         along.push(p.y);
                     }
                 }
