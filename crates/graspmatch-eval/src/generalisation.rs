@@ -965,12 +965,24 @@ pub fn markdown(outcome: &Outcome, title: &str) -> String {
         .iter()
         .map(|&sc| format!("{} {}", sc.name(), f3(top1(&all, |t| sc.of(t, full)))))
         .collect();
+    // What those shares are worth on this many scenes.
+    let intervals: Vec<String> = scorers
+        .iter()
+        .filter_map(|&sc| {
+            let share = top1(&all, |t| sc.of(t, full))?;
+            let k = (share * scenes.len() as f64).round() as usize;
+            let (lo, hi) = crate::metrics::wilson_interval(k, scenes.len())?;
+            Some(format!("{} {lo:.3}-{hi:.3}", sc.name()))
+        })
+        .collect();
     let _ = writeln!(
         md,
         "\nBest-scored planner candidate per scene holds ({} scenes with candidates): {}; \
-         a random candidate {random:.3}; the best possible {oracle:.3}.\n",
+         a random candidate {random:.3}; the best possible {oracle:.3}. 95 % intervals \
+         (Wilson): {}.\n",
         scenes.len(),
         tops.join(", "),
+        intervals.join(", "),
     );
     md.push_str("Calibration (all grasps): expected calibration error and the largest gap between mean score and share held over bins of 10 or more grasps.\n\n| scorer | ECE | largest gap |\n|---|---|---|\n");
     for &sc in &scorers {

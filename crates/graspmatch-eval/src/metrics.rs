@@ -14,6 +14,25 @@ pub struct Scored {
     pub quality: f32,
 }
 
+/// The 95 % Wilson score interval of a share of `successes` in `n` trials: the shares `p`
+/// whose normal approximation puts the observed share within 1.96 standard deviations
+/// (`|k/n - p| ≤ z √(p(1-p)/n)`). Unlike `k/n ± z √(k/n (1 - k/n)/n)` it stays in [0, 1]
+/// and is not empty at 0 or n successes: what a benchmark's top-1 on 65 scenes is worth.
+/// `None` when `n` is 0 or `successes` exceeds it.
+pub fn wilson_interval(successes: usize, n: usize) -> Option<(f64, f64)> {
+    if n == 0 || successes > n {
+        return None;
+    }
+    const Z: f64 = 1.959_963_984_540_054;
+    let (k, n) = (successes as f64, n as f64);
+    let p = k / n;
+    let z2 = Z * Z;
+    let centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
+    let half = Z / (1.0 + z2 / n) * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
+    // At 0 or n successes one end is the share itself; rounding must not move it past.
+    Some(((centre - half).clamp(0.0, p), (centre + half).clamp(p, 1.0)))
+}
+
 /// Area under the ROC curve of `score` separating good from bad: the probability that a
 /// random good grasp scores above a random bad one, ties counting one half (the
 /// Mann–Whitney statistic). `None` without both classes.

@@ -510,6 +510,9 @@ pub struct PlanSummary {
     pub scenes: usize,
     /// Share of scenes whose first grasp held.
     pub top1: f64,
+    /// Its 95 % Wilson interval ([`crate::metrics::wilson_interval`]; `[0, 1]` without
+    /// scenes).
+    pub top1_interval: [f64; 2],
     /// Share of scenes in which one of the first five held.
     pub top5: f64,
     /// Share of scenes without a grasp.
@@ -526,6 +529,8 @@ pub struct PlanSummary {
     pub holdable: usize,
     /// Share of the holdable scenes whose first grasp held.
     pub top1_holdable: f64,
+    /// Its 95 % Wilson interval (`[0, 1]` without holdable scenes).
+    pub top1_holdable_interval: [f64; 2],
     /// Scenes asked whose object cannot be held, and of them those `plan` returned no
     /// grasp for (the right answer).
     pub unholdable: [usize; 2],
@@ -541,10 +546,16 @@ pub fn summarise_plans(name: &str, scenes: &[&SceneResult]) -> PlanSummary {
         .iter()
         .filter(|s| s.holdable == Some(false))
         .collect();
+    let interval = |k: usize, n: usize| {
+        crate::metrics::wilson_interval(k, n).map_or([0.0, 1.0], |(lo, hi)| [lo, hi])
+    };
+    let first_held = scenes.iter().filter(|s| s.success_within(1)).count();
+    let holdable_first_held = holdable.iter().filter(|s| s.success_within(1)).count();
     PlanSummary {
         name: name.to_string(),
         scenes: scenes.len(),
         top1: share(&|s| s.success_within(1)),
+        top1_interval: interval(first_held, scenes.len()),
         top5: share(&|s| s.success_within(5)),
         empty: share(&|s| s.grasps.is_empty()),
         empty_fitting: scenes
@@ -559,8 +570,8 @@ pub fn summarise_plans(name: &str, scenes: &[&SceneResult]) -> PlanSummary {
         executed: scenes.iter().map(|s| s.grasps.len()).sum(),
         mean_seconds: scenes.iter().map(|s| s.seconds).sum::<f64>() / n,
         holdable: holdable.len(),
-        top1_holdable: holdable.iter().filter(|s| s.success_within(1)).count() as f64
-            / holdable.len().max(1) as f64,
+        top1_holdable: holdable_first_held as f64 / holdable.len().max(1) as f64,
+        top1_holdable_interval: interval(holdable_first_held, holdable.len()),
         unholdable: [
             unholdable.len(),
             unholdable.iter().filter(|s| s.grasps.is_empty()).count(),
@@ -629,6 +640,26 @@ pub fn plan_markdown(outcome: &PlanOutcome) -> String {
             },
         ));
     }
+    // What the shares are worth: one scene of 65 is 0.015, and runs that differ by one or
+    // two scenes cannot be told apart.
+    let intervals: Vec<String> = plan_summaries(outcome)
+        .iter()
+        .take(3)
+        .filter(|s| s.scenes > 0)
+        .map(|s| {
+            let [lo, hi] = s.top1_interval;
+            let mut t = format!("{} {lo:.3}-{hi:.3}", s.name);
+            if s.holdable > 0 {
+                let [lo, hi] = s.top1_holdable_interval;
+                t.push_str(&format!(" (of the holdable {lo:.3}-{hi:.3})"));
+            }
+            t
+        })
+        .collect();
+    md.push_str(&format!(
+        "\n95 % intervals of top-1 held (Wilson): {}.\n",
+        intervals.join("; ")
+    ));
     let refused: Vec<&SceneResult> = outcome
         .scenes
         .iter()

@@ -1,7 +1,7 @@
 //! Metrics against hand computations and plain references; plots are written and readable.
 
 use graspmatch_eval::metrics::{
-    Scored, above_threshold_curves, at_threshold, average_precision, roc_auc,
+    Scored, above_threshold_curves, at_threshold, average_precision, roc_auc, wilson_interval,
 };
 use proptest::prelude::*;
 
@@ -33,7 +33,37 @@ fn hand_computed_metrics() {
     assert_eq!(c[100].1, 0.0);
 }
 
+#[test]
+fn wilson_intervals_of_hand_computed_shares() {
+    // 8 of 10: the textbook (0.490, 0.943); 0 of 10: (0, 0.278); 53 of 65: (0.705, 0.891).
+    let close = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 1e-3 && (a.1 - b.1).abs() < 1e-3;
+    assert!(close(wilson_interval(8, 10).expect("n"), (0.490, 0.943)));
+    assert!(close(wilson_interval(0, 10).expect("n"), (0.0, 0.278)));
+    assert!(close(wilson_interval(10, 10).expect("n"), (0.722, 1.0)));
+    assert!(close(wilson_interval(53, 65).expect("n"), (0.705, 0.891)));
+    assert_eq!(wilson_interval(0, 0), None);
+    assert_eq!(wilson_interval(3, 2), None);
+}
+
 proptest! {
+    /// The interval is the set of shares within 1.96 standard deviations of the observed
+    /// one, by its definition: a share just inside each end satisfies it, just outside
+    /// does not.
+    #[test]
+    fn wilson_intervals_equal_their_definition(n in 1usize..400, k in 0usize..400) {
+        let k = k % (n + 1);
+        let (lo, hi) = wilson_interval(k, n).expect("n > 0");
+        let z = 1.959_963_984_540_054f64;
+        let holds = |p: f64| (k as f64 / n as f64 - p).abs() <= z * (p * (1.0 - p) / n as f64).sqrt();
+        prop_assert!(lo <= k as f64 / n as f64 && k as f64 / n as f64 <= hi);
+        for (end, inward) in [(lo, 1.0), (hi, -1.0)] {
+            if end > 1e-9 && end < 1.0 - 1e-9 {
+                prop_assert!(holds(end + inward * 1e-6), "{k}/{n}: inside {end}");
+                prop_assert!(!holds(end - inward * 1e-6), "{k}/{n}: outside {end}");
+            }
+        }
+    }
+
     #[test]
     fn auc_equals_the_pairwise_definition(v in prop::collection::vec((0u8..11, any::<bool>()), 2..60)) {
         let v: Vec<Scored> = v.into_iter().map(|(x, g)| s(x as f64 / 10.0, g)).collect();

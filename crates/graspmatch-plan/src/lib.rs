@@ -33,6 +33,7 @@
 
 pub mod approach;
 pub mod holding;
+pub mod hull;
 pub mod index;
 pub mod nearby;
 pub mod planner;

@@ -4,7 +4,7 @@
 
 use std::time::{Duration, Instant};
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use graspmatch_core::{Evaluation, Gripper, Matcher, Pyramid};
 use graspmatch_geometry::Pose;
 use graspmatch_sensor::Observations;
@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::approach::{Context, SearchParams, poses_at};
 use crate::holding::{Holding, HoldingScene};
+use crate::hull::hull_centroid;
 use crate::index::PointIndex;
 use crate::refusal::{ObjectShape, Refusal, Tally, refuse};
 use crate::scene::{Plane, SegmentParams, Segmentation, normals, segment};
@@ -140,7 +141,7 @@ impl Default for PlanParams {
             finer_search: true,
             min_closing_points: 15,
             pad_margin_m: 0.004,
-            unseen_clearance_m: 0.003,
+            unseen_clearance_m: 0.002,
             wide_part_travel_m: 0.01,
             wide_part_alignment: 0.8,
             too_wide_margin_m: 0.05,
@@ -1051,26 +1052,32 @@ pub(crate) fn unseen(obs: &Observations, prior: impl Iterator<Item = Vec3>) -> V
         .collect()
 }
 
-/// `pts` (one object) reflected through the vertical axis of its top (the mean of its
-/// points within 5 mm of its highest): the shape prior for the side a single view does not
-/// see. Spheres, boxes, cylinders and bottles are symmetric so; for others (a mug's handle)
-/// the reflection adds phantom parts, which only ever make the collision test stricter, and
+/// `pts` (one object) reflected through the vertical axis of its top (the centroid of the
+/// convex hull, on the plane, of its points within 5 mm of its highest: however densely
+/// each part was seen): the shape prior for the side a single view does not see.
+/// Spheres, boxes, cylinders and bottles are symmetric so; for others (a mug's handle) the
+/// reflection adds phantom parts, which only ever make the collision test stricter, and
 /// only in space that was not seen.
 pub fn mirrored(pts: &[Vec3], plane: &Plane) -> Vec<Vec3> {
     let top = pts
         .iter()
         .map(|&p| plane.distance(p))
         .fold(f32::NEG_INFINITY, f32::max);
-    let crown: Vec<Vec3> = pts
-        .iter()
-        .copied()
-        .filter(|&p| plane.distance(p) > top - 0.005)
-        .collect();
-    if crown.is_empty() {
-        return Vec::new();
-    }
-    let c = crown.iter().copied().sum::<Vec3>() / crown.len() as f32;
+    // The centre of the crown's outline, not the mean of its points: a view samples the
+    // near side of the top more densely than the far side, and the mean sat 5 mm towards
+    // the camera on a lying capsule, so the reflected far end fell 1 cm short and a
+    // fingertip went into it.
     let n = plane.normal;
+    let (u, v) = n.any_orthonormal_pair();
+    let crown: Vec<Vec2> = pts
+        .iter()
+        .filter(|&&p| plane.distance(p) > top - 0.005)
+        .map(|&p| Vec2::new(p.dot(u), p.dot(v)))
+        .collect();
+    let Some(centre) = hull_centroid(&crown) else {
+        return Vec::new();
+    };
+    let c = u * centre.x + v * centre.y;
     let cf = c - n * plane.distance(c);
     pts.iter()
         .map(|&p| {
@@ -1270,6 +1277,33 @@ impl Body {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_top_is_found_where_it_is_however_densely_each_side_was_seen() {
+        let plane = Plane {
+            normal: Vec3::Z,
+            offset: 0.0,
+        };
+        // A flat top 6 × 2 cm centred on the origin: the near half seen at 0.5 mm spacing,
+        // the far half at 3 mm, as a view from the +x side samples it.
+        let mut pts = Vec::new();
+        for i in 0..=120 {
+            for j in 0..=40 {
+                let (x, y) = (-0.03 + 0.0005 * i as f32, -0.01 + 0.0005 * j as f32);
+                if x > 0.0 || (i % 6 == 0 && j % 6 == 0) {
+                    pts.push(Vec3::new(x, y, 0.05));
+                }
+            }
+        }
+        let m = mirrored(&pts, &plane);
+        // The far end (x = -3 cm) is where the near end reflects to.
+        let near_end = pts.iter().map(|p| p.x).fold(f32::NEG_INFINITY, f32::max);
+        let reflected = m.iter().map(|p| p.x).fold(f32::INFINITY, f32::min);
+        assert!(
+            (reflected + near_end).abs() < 0.002,
+            "the near end at {near_end} reflects to {reflected}"
+        );
+    }
 
     #[test]
     fn mirrored_points_reflect_through_the_axis_of_the_top_at_their_height() {

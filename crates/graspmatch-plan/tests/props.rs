@@ -11,6 +11,50 @@ use graspmatch_plan::scene::{Plane, footprint_axis};
 use proptest::prelude::*;
 
 proptest! {
+    /// The hull centroid of a convex polygon's corners, with any number of points inside
+    /// it bunched anywhere, is the polygon's area centroid by the plain shoelace formula,
+    /// and the hull is made of the corners.
+    #[test]
+    fn the_hull_centre_is_the_polygons_however_its_inside_is_sampled(
+        n in 3usize..12,
+        half_height in 0.04f32..0.23,
+        centre in prop::array::uniform2(-0.5f32..0.5),
+        inside in prop::collection::vec((0.0f32..1.0, 0.0f32..1.0, 0.0f32..1.0), 0..300),
+    ) {
+        use glam::Vec2;
+        use graspmatch_plan::hull::{convex_hull, hull_centroid};
+        // Corners on an ellipse at evenly spaced angles: a convex polygon.
+        let at = Vec2::from(centre);
+        let corners: Vec<Vec2> = (0..n)
+            .map(|i| {
+                let a = std::f32::consts::TAU * i as f32 / n as f32;
+                at + Vec2::new(0.15 * a.cos(), half_height * a.sin())
+            })
+            .collect();
+        let mut pts = corners.clone();
+        for &(s, t, u) in &inside {
+            // A point of the triangle (centre, corner k, corner k+1).
+            let k = ((s * n as f32) as usize).min(n - 1);
+            let (a, b) = (corners[k], corners[(k + 1) % n]);
+            let (t, u) = if t + u > 1.0 { (1.0 - t, 1.0 - u) } else { (t, u) };
+            let c: Vec2 = corners.iter().copied().sum::<Vec2>() / n as f32;
+            pts.push(c + t * (a - c) + u * (b - c));
+        }
+        let (mut area2, mut sum) = (0.0f64, glam::DVec2::ZERO);
+        for i in 0..n {
+            let (p, q) = (corners[i].as_dvec2(), corners[(i + 1) % n].as_dvec2());
+            let w = p.perp_dot(q);
+            area2 += w;
+            sum += w * (p + q);
+        }
+        let reference = (sum / (3.0 * area2)).as_vec2();
+        let got = hull_centroid(&pts).expect("points");
+        prop_assert!(got.distance(reference) < 1e-5, "{got} against {reference}");
+        let hull = convex_hull(&pts);
+        prop_assert!(hull.len() <= n);
+        prop_assert!(hull.iter().all(|h| corners.iter().any(|c| c.distance(*h) < 1e-6)));
+    }
+
     /// On a roof ridge of slope `slope`, turned and moved anywhere on the table, pads closing
     /// across the ridge meet the surface at its slope (`|n · closing| = sin slope`), and the
     /// width between them is the roof's at the closing region's lower edge: the plain
@@ -108,28 +152,42 @@ proptest! {
     /// clearance of a finger or the palm does.
     #[test]
     fn the_point_test_equals_its_definition_over_every_point(
-        cloud in prop::collection::vec(prop::array::uniform3(-0.1f32..0.1), 0..400),
+        // Sparse clouds too, so that the prior's test is reached often.
+        cloud in prop_oneof![
+            prop::collection::vec(prop::array::uniform3(-0.1f32..0.1), 0..8),
+            prop::collection::vec(prop::array::uniform3(-0.1f32..0.1), 0..400),
+        ],
         yaw in 0.0f32..std::f32::consts::TAU,
         tilt in 0.0f32..3.0,
         roll in 0.0f32..std::f32::consts::TAU,
         centre in prop::array::uniform3(-0.03f32..0.03),
-        min_closing in 0usize..12,
+        min_closing in prop_oneof![Just(0usize), 0usize..12],
         pad_margin_m in 0.0f32..0.006,
         cell in prop_oneof![Just(0.02f32), 0.005f32..0.05],
         prior in prop::option::of((
             prop::collection::vec(prop::array::uniform3(-0.1f32..0.1), 0..200),
             0.0f32..0.008,
+            // Gripper-frame points about the pads' inner faces (signed across them).
+            prop::collection::vec((-0.025f32..0.025, 0.0335f32..0.0435, -0.012f32..0.012, any::<bool>()), 0..4),
         )),
     ) {
         let gripper = Gripper::pr2();
         let points: Vec<Vec3> = cloud.iter().map(|&p| Vec3::from(p)).collect();
         let index = PointIndex::new(&points, cell);
+        let corners = body_corners(&gripper);
+        let x = (Quat::from_rotation_z(yaw) * Quat::from_rotation_y(tilt) * -Vec3::Z).normalize();
+        let y = Quat::from_axis_angle(x, roll) * x.any_orthonormal_vector();
+        let pose = gripper_pose(Vec3::from(centre), x, y);
         let prior_points: Vec<Vec3> = prior
             .as_ref()
-            .map(|(pts, _)| pts.iter().map(|&p| Vec3::from(p)).collect())
+            .map(|(pts, _, at_pads)| {
+                let near = at_pads.iter().map(|&(a, b, c, side)| {
+                    pose.transform_point(Vec3::new(a, if side { b } else { -b }, c))
+                });
+                pts.iter().map(|&p| Vec3::from(p)).chain(near).collect()
+            })
             .unwrap_or_default();
         let prior_index = PointIndex::new(&prior_points, cell);
-        let corners = body_corners(&gripper);
         let test = PointTest {
             points: &points,
             index: &index,
@@ -139,11 +197,8 @@ proptest! {
             min_closing,
             clearance_m: 0.0,
             pad_margin_m,
-            unseen: prior.as_ref().map(|&(_, m)| (&prior_points[..], &prior_index, m)),
+            unseen: prior.as_ref().map(|&(_, m, _)| (&prior_points[..], &prior_index, m)),
         };
-        let x = (Quat::from_rotation_z(yaw) * Quat::from_rotation_y(tilt) * -Vec3::Z).normalize();
-        let y = Quat::from_axis_angle(x, roll) * x.any_orthonormal_vector();
-        let pose = gripper_pose(Vec3::from(centre), x, y);
         // The definition, point by point.
         let boxes = gripper.boxes();
         let within = |b: &graspmatch_core::Aabb, p: Vec3| {
@@ -165,7 +220,7 @@ proptest! {
             }
         }
         // A prior point within the clearance of a finger or the palm.
-        let near_prior = prior.as_ref().is_some_and(|&(_, m)| {
+        let near_prior = prior.as_ref().is_some_and(|&(_, m, _)| {
             let clear = [boxes.fingers[0], boxes.fingers[1], boxes.palm].map(|b| b.grown(m));
             prior_points.iter().any(|&w| {
                 let p = pose.inverse_transform_point(w).to_array();
