@@ -13,20 +13,24 @@ pub fn convex_hull(points: &[Vec2]) -> Vec<Vec2> {
         return p;
     }
     let turn = |o: Vec2, a: Vec2, b: Vec2| (a - o).perp_dot(b - o);
-    let mut hull: Vec<Vec2> = Vec::with_capacity(2 * p.len());
-    for pass in [&p[..], &p.iter().rev().copied().collect::<Vec<_>>()[..]] {
-        let start = hull.len();
-        for &q in pass {
-            while hull.len() >= start + 2
-                && turn(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0
-            {
-                hull.pop();
-            }
-            hull.push(q);
+    let mut hull: Vec<Vec2> = Vec::with_capacity(p.len() + 1);
+    // The lower chain left to right, then the upper one back, each point popped while it
+    // makes no left turn.
+    for &q in &p {
+        while hull.len() >= 2 && turn(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0 {
+            hull.pop();
         }
-        // Each chain's last point is the other's first.
-        hull.pop();
+        hull.push(q);
     }
+    let lower = hull.len() + 1;
+    for &q in p.iter().rev().skip(1) {
+        while hull.len() >= lower && turn(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0 {
+            hull.pop();
+        }
+        hull.push(q);
+    }
+    // The upper chain ends where the lower began.
+    hull.pop();
     hull
 }
 
