@@ -15,8 +15,13 @@ cargo build --release --quiet
 $BIN experiment plan --db "$W/phys-cal.gmdb" --objects "${TEST[@]}" --clutter 10 --out-dir docs/results/plan
 DEFAULT=$($BIN db default --cache "$W/cache" | tail -1)
 $BIN experiment plan --db "$DEFAULT" --objects "${TEST[@]}" --clutter 10 --out-dir docs/results/plan-default
+# Two more seeds of the single objects: one seed's 65 scenes give top-1 to about ±0.1.
+for SEED in 2 3; do
+  $BIN experiment plan --db "$DEFAULT" --objects "${TEST[@]}" --clutter 0 --seed $SEED \
+    --out-dir "$W/res/plan-default-seed$SEED"
+done
 $BIN experiment generalisation --db "$DEFAULT" --objects "${TEST[@]}" --object-counts 0 \
-  --out-dir docs/results/generalisation/default-5
+  --out-dir docs/results/generalisation/default-8
 # The physics trial against MuJoCo.
 mkdir -p "$W/crosscheck" docs/results/physics-crosscheck
 $BIN experiment physics-export --objects "${TEST[@]}" --per-object 8 --out "$W/crosscheck/export.json"
@@ -25,6 +30,6 @@ python3 scripts/mujoco_crosscheck.py "$W/crosscheck/export.json" --out "$X/cross
 python3 scripts/mujoco_crosscheck.py "$W/crosscheck/export.json" --skip-between-pads --out "$X/skip-between-pads.json"
 python3 scripts/mujoco_crosscheck.py "$W/crosscheck/export.json" --solref "" --out "$X/mujoco-default-solref.json"
 python3 scripts/mujoco_crosscheck.py "$W/crosscheck/export.json" --impratio 1 --out "$X/impratio-1.json"
-find docs/results/plan docs/results/plan-default docs/results/generalisation/default-5 \
+find docs/results/plan docs/results/plan-default docs/results/generalisation/default-8 \
   \( -name '*.json' -o -name '*.svg' \) -delete
 rm -f "$X"/*.json
