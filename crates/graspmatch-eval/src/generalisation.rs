@@ -747,7 +747,9 @@ pub const CALIBRATION_FEATURES: &[graspmatch_core::Feature] = &[
 /// benchmark's test objects) but, in the screen, lower the planning benchmark's top-1 from
 /// 0.800 to 0.738 (0.785 with the alignment alone): a search over 500 candidates finds
 /// where they are wrong, e.g. a grasp whose far side the view did not see looks narrower
-/// (docs/generalisation.md, "Under the pads").
+/// (docs/generalisation.md, "Under the pads"). Again in stop 34, with the shape prior of the
+/// unseen side centred truly and the width alone added to the screen: 146 of 195 scenes'
+/// first grasps held on three seeds, against 151 without it.
 pub const NOT_SCREENED: &[graspmatch_core::Feature] = &[
     graspmatch_core::Feature::NearbyMatching,
     graspmatch_core::Feature::ContactAlignment,
