@@ -963,16 +963,19 @@ pub fn markdown(outcome: &Outcome, title: &str) -> String {
         .map(|v| v.1 as f64 / v.0 as f64)
         .sum::<f64>()
         / n;
-    let tops: Vec<String> = scorers
+    let shares: Vec<(Scorer, Option<f64>)> = scorers
         .iter()
-        .map(|&sc| format!("{} {}", sc.name(), f3(top1(&all, |t| sc.of(t, full)))))
+        .map(|&sc| (sc, top1(&all, |t| sc.of(t, full))))
+        .collect();
+    let tops: Vec<String> = shares
+        .iter()
+        .map(|(sc, share)| format!("{} {}", sc.name(), f3(*share)))
         .collect();
     // What those shares are worth on this many scenes.
-    let intervals: Vec<String> = scorers
+    let intervals: Vec<String> = shares
         .iter()
-        .filter_map(|&sc| {
-            let share = top1(&all, |t| sc.of(t, full))?;
-            let k = (share * scenes.len() as f64).round() as usize;
+        .filter_map(|(sc, share)| {
+            let k = ((*share)? * scenes.len() as f64).round() as usize;
             let (lo, hi) = crate::metrics::wilson_interval(k, scenes.len())?;
             Some(format!("{} {lo:.3}-{hi:.3}", sc.name()))
         })
