@@ -2,7 +2,8 @@
 //! of objects the database does not hold, alone and in clutter; the returned grasps are
 //! executed in the project's physics trial on the true meshes.
 //!
-//! A scene is one object resting in its most probable pose, or 3-6 of them at random
+//! A scene is one object resting in its most probable pose (or one drawn by probability,
+//! [`Resting`]), or 3-6 of them at random
 //! positions and headings within a 15 cm radius (near or touching), seen once by a noisy
 //! camera (a random azimuth, 30-60° elevation, 0.55-0.8 m away). Each of the first `top`
 //! grasps returned is checked against the true meshes of every object (a grasp whose open
@@ -57,6 +58,23 @@ pub struct PlanBenchParams {
     /// report.
     #[serde(skip)]
     pub save_scenes: Option<std::path::PathBuf>,
+    /// How each object rests on the table.
+    #[serde(default)]
+    pub resting: Resting,
+}
+
+/// Which of an object's stable poses ([`stable_poses`]: the three most probable of at
+/// least 5 % each) a scene puts it in.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Resting {
+    /// Always the most probable: the same pose in every scene of an object (a shallow bowl
+    /// upside down, 57-72 % of drops).
+    #[default]
+    MostProbable,
+    /// One drawn by probability for each scene: an object is seen in the poses it lands in
+    /// (a bowl upright in 28-42 % of its scenes).
+    Drawn,
 }
 
 fn default_holdable_tries() -> usize {
@@ -74,6 +92,7 @@ impl Default for PlanBenchParams {
             seed: 1,
             holdable_tries: default_holdable_tries(),
             save_scenes: None,
+            resting: Resting::default(),
         }
     }
 }
@@ -170,9 +189,27 @@ fn place(
     physics: &PhysicsParams,
     heading: f32,
     offset: Vec3,
+    resting: Resting,
     seed: u64,
 ) -> Result<Option<Placed>, ExperimentError> {
-    let Some(stable) = stable_poses(&object.mesh, 3, 0.05)?.first().copied() else {
+    let poses = stable_poses(&object.mesh, 3, 0.05)?;
+    let stable = match resting {
+        Resting::MostProbable => poses.first().copied(),
+        Resting::Drawn => {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5E57);
+            let total: f32 = poses.iter().map(|p| p.probability).sum();
+            let mut u = rng.random::<f32>() * total;
+            poses
+                .iter()
+                .find(|p| {
+                    u -= p.probability;
+                    u < 0.0
+                })
+                .or(poses.last())
+                .copied()
+        }
+    };
+    let Some(stable) = stable else {
         return Ok(None);
     };
     let rested = object
@@ -207,7 +244,7 @@ fn place(
 }
 
 /// Whether `placed` (alone on the table of `sim`) can be held: antipodal grasps of its
-/// true mesh, free of it and the table, are tried in physics, four at a time, until one
+/// true mesh (in the trial's friction cone), free of it and the table, are tried in physics, four at a time, until one
 /// holds in its nominal trial or `tries` have failed. Draws that find no antipodal pair
 /// or a colliding gripper are not counted; 50 draws per try at most.
 fn holdable(
@@ -220,8 +257,13 @@ fn holdable(
 ) -> bool {
     use graspmatch_geometry::sampling::{SamplingParams, antipodal};
     let areas = placed.mesh.area_table();
+    // In the trial's friction cone: the metric's narrower one finds no pair on a ball a
+    // little wider than the opening, which the trial holds by its cap.
     let sampling = SamplingParams {
         free_approach_share: 1.0,
+        friction: physics
+            .pad_contact_friction()
+            .max(SamplingParams::default().friction),
         ..SamplingParams::default()
     };
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x401D);
@@ -344,7 +386,8 @@ pub fn plan_benchmark(
         let scene_seed = params.seed ^ ((s as u64) << 20);
         let mut placed = Vec::new();
         for &(o, heading, at) in layout {
-            if let Some(p) = place(&objects[o], physics, heading, at, scene_seed ^ o as u64)? {
+            let seed = scene_seed ^ o as u64;
+            if let Some(p) = place(&objects[o], physics, heading, at, params.resting, seed)? {
                 placed.push(p);
             }
         }
@@ -606,8 +649,14 @@ pub fn plan_markdown(outcome: &PlanOutcome) -> String {
     );
     md.push_str(&format!(
         "`plan` with the default settings ({} candidates, ranked by {:?}); {} grasps \
-         executed per scene.\n\n",
-        outcome.plan.candidates, outcome.plan.score, outcome.params.top
+         executed per scene; each object resting in {}.\n\n",
+        outcome.plan.candidates,
+        outcome.plan.score,
+        outcome.params.top,
+        match outcome.params.resting {
+            Resting::MostProbable => "its most probable stable pose",
+            Resting::Drawn => "a stable pose drawn by probability for each scene",
+        }
     ));
     md.push_str(
         "| scenes | n | top-1 held | top-5 held | no grasp | no grasp, fits | colliding | s per scene | holdable | top-1 held, holdable | unholdable: refused |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
@@ -745,4 +794,40 @@ pub fn write_plan_report(
     graspmatch_geometry::atomic::write_atomic(&dir.join("plan.json"), &json).map_err(io)?;
     graspmatch_geometry::atomic::write_atomic(&dir.join("plan.md"), md.as_bytes()).map_err(io)?;
     Ok(md)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use graspmatch_geometry::generate::{Family, generate};
+
+    #[test]
+    fn a_drawn_rest_visits_the_stable_poses_and_the_most_probable_is_always_one() {
+        // The generator's eighth object is a bowl: upside down is its most probable rest,
+        // upright the next.
+        let g = generate(1, 7);
+        assert_eq!(g.family, Family::Bowl);
+        let object = TestObject {
+            name: g.name.clone(),
+            family: g.family.name().into(),
+            mesh: g.mesh,
+            held_out: None,
+            density_kg_m3: Some(g.density_kg_m3),
+        };
+        let physics = PhysicsParams::default();
+        // The bowl's own up axis in the world: +1 upright, -1 upside down.
+        let up = |resting, seed| {
+            let p = place(&object, &physics, 0.0, Vec3::ZERO, resting, seed)
+                .expect("placed")
+                .expect("a stable pose");
+            let up = p.physical.world_from_object().rotation * Vec3::Z;
+            assert!(up.z.abs() > 0.99, "{up}");
+            up.z.signum()
+        };
+        let most: Vec<f32> = (0..10).map(|s| up(Resting::MostProbable, s)).collect();
+        assert!(most.iter().all(|&u| u == -1.0), "{most:?}");
+        let drawn: Vec<f32> = (0..10).map(|s| up(Resting::Drawn, s)).collect();
+        let same = drawn.iter().filter(|&&u| u == most[0]).count();
+        assert!((3..10).contains(&same), "{drawn:?} against {most:?}");
+    }
 }

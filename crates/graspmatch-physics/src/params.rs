@@ -156,6 +156,12 @@ pub struct PhysicsParams {
 }
 
 impl PhysicsParams {
+    /// The friction coefficient of a pad on the object's surface as the trial simulates it:
+    /// rapier's default rule, the mean of the two bodies' coefficients.
+    pub fn pad_contact_friction(&self) -> f32 {
+        0.5 * (self.object.friction + self.trial.pad_friction)
+    }
+
     /// Checks every value is finite and in range.
     pub fn validate(&self) -> Result<(), PhysicsError> {
         let t = &self.trial;

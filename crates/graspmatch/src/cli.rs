@@ -226,6 +226,25 @@ pub enum LabelsArg {
     Both,
 }
 
+/// `experiment plan --resting`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum, PartialEq, Eq)]
+pub enum RestingArg {
+    /// The most probable of its stable poses, in every scene of an object (a shallow bowl
+    /// upside down).
+    MostProbable,
+    /// One of its three most probable stable poses drawn by probability for each scene.
+    Drawn,
+}
+
+impl From<RestingArg> for graspmatch_eval::planning::Resting {
+    fn from(r: RestingArg) -> Self {
+        match r {
+            RestingArg::MostProbable => Self::MostProbable,
+            RestingArg::Drawn => Self::Drawn,
+        }
+    }
+}
+
 /// Physics trial parameters on the command line.
 #[derive(Debug, Clone, Args)]
 pub struct PhysicsArgs {
@@ -673,6 +692,9 @@ pub struct PlanExperimentArgs {
     /// Seed of the scenes and trials.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Which stable pose each object rests in.
+    #[arg(long, value_enum, default_value = "most-probable")]
+    pub resting: RestingArg,
     /// Physics trial parameters.
     #[command(flatten)]
     pub physics: PhysicsArgs,

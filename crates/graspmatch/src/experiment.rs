@@ -176,6 +176,7 @@ pub fn run(cmd: ExperimentCommand) -> anyhow::Result<()> {
                         top: a.top,
                         noise: a.noise.model(),
                         seed: a.seed,
+                        resting: a.resting.into(),
                         ..Default::default()
                     },
                     physics: crate::physics_labels::load_params(&a.physics)?,
