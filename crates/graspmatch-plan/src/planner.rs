@@ -86,6 +86,13 @@ pub struct PlanParams {
     /// recalibrating on centred candidates) and left as many grasps touching a true mesh
     /// (docs/planning.md "Centred on the part").
     pub centre: bool,
+    /// On an object measured about as wide as the opening or wider (within 1 cm of it),
+    /// also try each approach as deep as its fingers clear what was seen and the unseen
+    /// side's prior (the deepest free depth between the fixed ones, to 0.6 mm): a pinch of a
+    /// ball's cap holds the deeper its pads reach. On by default: on the planning benchmark
+    /// the first grasp held in 154 of 195 scenes against 151, every scene that changed a
+    /// wide ball's or blob's (docs/planning.md "As deep as it clears").
+    pub deepen: bool,
     /// Two returned grasps are duplicates when their centres are closer than this...
     pub nms_distance_m: f32,
     /// ...and their orientations differ by less than this, radians.
@@ -150,6 +157,7 @@ impl Default for PlanParams {
             score: PlanScore::Hybrid,
             clearance_m: 0.001,
             centre: false,
+            deepen: true,
             calibration: None,
             min_score: 0.0,
         }
@@ -628,6 +636,7 @@ pub fn candidates(
                 None => a,
             })
             .collect(),
+        deepen: Vec::new(),
         params,
     };
     let mut out = Found {
@@ -660,6 +669,13 @@ pub fn candidates(
         })
         .collect();
     tracing::debug!(?shapes, "object shapes");
+    let world = World {
+        deepen: shapes
+            .iter()
+            .map(|s| params.deepen && s.too_wide(gripper.max_opening_m - DEEPEN_WITHIN_M))
+            .collect(),
+        ..world
+    };
     // Objects far wider than the opening across the table and taller than it cannot be
     // closed on from any side (what one view shows of an object is a lower bound of its
     // size): refused without a search. Those a little wider are searched for a narrower
@@ -774,6 +790,14 @@ type Tried = (usize, Vec<(Pose, Option<Reject>)>, usize);
 /// a narrower part ([`PlanParams::wide_part_travel_m`]).
 const WIDE_PART_MARGIN_M: f32 = 0.02;
 
+/// Objects measured wider and taller than the opening less this, metres (one view measures
+/// a ball of 8.53 cm as 8.2), have each approach also tried as deep as its fingers clear.
+const DEEPEN_WITHIN_M: f32 = 0.01;
+
+/// Halvings of the interval between a free depth and the blocked one past it
+/// ([`World::deepest_free`]): 10 mm apart, 0.6 mm after four.
+const DEEPEN_STEPS: usize = 4;
+
 /// What the search has found so far.
 #[derive(Debug, Default)]
 struct Found {
@@ -808,6 +832,9 @@ struct World<'a> {
     finger_samples: Vec<Vec3>,
     axes: &'a [Vec3],
     footprints: Vec<Vec3>,
+    /// Per object: measured within [`DEEPEN_WITHIN_M`] of the opening or wider, so that
+    /// each approach is also tried as deep as its fingers clear ([`World::deepest_free`]).
+    deepen: Vec<bool>,
     params: &'a PlanParams,
 }
 
@@ -883,6 +910,58 @@ impl World<'_> {
         (rejected(test, &moved).is_none() && !self.finger_hidden(&moved)).then_some(moved)
     }
 
+    /// For each run of `checked` poses at `point` with one orientation (the depths of one
+    /// approach, [`poses_at`]), the deepest pose between its deepest free depth and the
+    /// blocked one past it that passes the point tests too, when it is at least a
+    /// millimetre deeper. A pinch of an object about as wide as the opening (a ball's cap)
+    /// holds the deeper its pads reach, and the fixed depths, 10 mm apart, stop short.
+    fn deepest_free(
+        &self,
+        test: &PointTest<'_>,
+        point: Vec3,
+        checked: &[(Pose, Option<Reject>)],
+    ) -> Vec<Pose> {
+        let blocked = |w: Option<Reject>| matches!(w, Some(Reject::HitsPoints | Reject::Hidden));
+        let passes = |pose: &Pose| rejected(test, pose).is_none() && !self.finger_hidden(pose);
+        let mut out = Vec::new();
+        let mut start = 0;
+        while start < checked.len() {
+            let rot = checked[start].0.rotation;
+            let mut end = start + 1;
+            while end < checked.len() && checked[end].0.rotation == rot {
+                end += 1;
+            }
+            let x = checked[start].0.transform_vector(Vec3::X);
+            let depth = |p: &Pose| (p.translation - point).dot(x);
+            let mut run: Vec<(f32, Option<Reject>)> = checked[start..end]
+                .iter()
+                .map(|(p, w)| (depth(p), *w))
+                .collect();
+            run.sort_by(|a, b| a.0.total_cmp(&b.0));
+            // The deepest free depth with a blocked one right past it.
+            if let Some(k) = (0..run.len().saturating_sub(1))
+                .rev()
+                .find(|&k| run[k].1.is_none() && blocked(run[k + 1].1))
+            {
+                let (mut lo, mut hi) = (run[k].0, run[k + 1].0);
+                let at = |d: f32| Pose::from_parts(point + x * d, rot);
+                for _ in 0..DEEPEN_STEPS {
+                    let mid = 0.5 * (lo + hi);
+                    if passes(&at(mid)) {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                if lo > run[k].0 + 0.001 {
+                    out.push(at(lo));
+                }
+            }
+            start = end;
+        }
+        out
+    }
+
     /// Whether a finger of the gripper at `pose` lies under an observed surface (the
     /// grid test's prior, checked on points before any grid is extracted).
     fn finger_hidden(&self, pose: &Pose) -> bool {
@@ -955,7 +1034,7 @@ impl World<'_> {
                             &mut poses,
                         );
                     }
-                    let checked = poses
+                    let mut checked: Vec<(Pose, Option<Reject>)> = poses
                         .into_iter()
                         .map(|pose| {
                             let why = rejected(&test, &pose).map(Some).unwrap_or_else(|| {
@@ -964,6 +1043,10 @@ impl World<'_> {
                             (pose, why)
                         })
                         .collect();
+                    if self.deepen.get(c).copied().unwrap_or(false) {
+                        let deeper = self.deepest_free(&test, self.points[i as usize], &checked);
+                        checked.extend(deeper.into_iter().map(|p| (p, None)));
+                    }
                     (c, checked, clipped)
                 })
                 .collect();

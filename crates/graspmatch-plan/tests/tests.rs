@@ -250,6 +250,55 @@ fn a_ball_a_little_wider_than_the_opening_is_grasped_clear_of_its_unseen_side() 
     assert!(grasps > 0, "the ball got no grasp from either view");
 }
 
+#[test]
+fn on_a_ball_about_as_wide_as_the_opening_each_approach_also_goes_as_deep_as_it_clears() {
+    // An 8.6 cm ball and the 8.3 cm opening: a pinch of its cap holds the nearer its
+    // equator the pads reach, and the fixed depths (10 mm apart) stop short of the deepest
+    // one that clears it. With `deepen`, some straight-down candidate over its top reaches
+    // deeper than any without, and the grasps returned still clear the true ball.
+    let spec = GridSpec::zhang2011();
+    let gripper = Gripper::pr2();
+    let radius = 0.043;
+    let ball = Mesh::sphere(radius, 4).translated(Vec3::new(0.0, 0.0, radius));
+    let sim = SimScene::new(std::slice::from_ref(&ball), Some(0.0)).expect("sim");
+    let obs = view_of(&ball, Vec3::new(0.5, -0.25, 0.45), 1);
+    let tip = Vec3::new(gripper.boxes().closing_region.max[0], 0.0, 0.0);
+    let lowest_tip = |deepen: bool| -> f32 {
+        let params = PlanParams {
+            candidates: 400,
+            deepen,
+            ..PlanParams::default()
+        };
+        let c = graspmatch_plan::candidates(&obs, &spec, &gripper, &params).expect("candidates");
+        c.grasps
+            .iter()
+            .filter(|(_, p)| {
+                let over = Vec3::new(p.translation.x, p.translation.y, 0.0).length() < 0.01;
+                over && p.transform_vector(Vec3::X).z < -0.95
+            })
+            .map(|(_, p)| p.transform_point(tip).z)
+            .fold(f32::INFINITY, f32::min)
+    };
+    let (with, without) = (lowest_tip(true), lowest_tip(false));
+    eprintln!("lowest fingertip over the top: {with} deepened, {without} not");
+    assert!(with.is_finite(), "no straight-down candidate over the top");
+    assert!(with < without - 0.001, "{with} against {without}");
+    let db = database(&spec);
+    let matcher = Matcher::new(db.view(), MatchConfig::relaxed(), &gripper).expect("matcher");
+    let params = PlanParams {
+        candidates: 200,
+        top_k: 5,
+        ..PlanParams::default()
+    };
+    let result = plan(&obs, &matcher, &gripper, &params).expect("a grasp of the ball");
+    let touching = result
+        .grasps
+        .iter()
+        .filter(|g| sim.scene().gripper_collides(&gripper, &g.pose))
+        .count();
+    assert_eq!(touching, 0, "grasps touch the true ball");
+}
+
 /// One noisy view of `mesh` (world frame) on the table `z = 0`.
 fn view_of(mesh: &Mesh, eye: Vec3, seed: u64) -> Observations {
     let sim = SimScene::new(std::slice::from_ref(mesh), Some(0.0)).expect("sim");
