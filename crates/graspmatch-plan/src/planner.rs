@@ -597,6 +597,23 @@ pub fn candidates(
             })
             .collect()
     });
+    // Sizes with the shape prior for the unseen side: one view of a ball shows half its
+    // depth, and a ball a little wider than the opening is then not refused but grazed.
+    let shapes: Vec<ObjectShape> = objs
+        .iter()
+        .map(|ids| {
+            let pts: Vec<Vec3> = ids.iter().map(|&i| points[i as usize]).collect();
+            let mut whole = pts.clone();
+            if let Some(pl) = &plane {
+                whole.extend(mirrored(&pts, pl));
+            }
+            ObjectShape {
+                points: pts.len(),
+                ..ObjectShape::measure(&whole, plane.as_ref())
+            }
+        })
+        .collect();
+    tracing::debug!(?shapes, "object shapes");
     let world = World {
         obs,
         points: &points,
@@ -636,7 +653,10 @@ pub fn candidates(
                 None => a,
             })
             .collect(),
-        deepen: Vec::new(),
+        deepen: shapes
+            .iter()
+            .map(|s| params.deepen && s.too_wide(gripper.max_opening_m - DEEPEN_WITHIN_M))
+            .collect(),
         params,
     };
     let mut out = Found {
@@ -651,30 +671,6 @@ pub fn candidates(
             .collect();
         pool.shuffle(rng);
         pool
-    };
-    // Sizes with the shape prior for the unseen side: one view of a ball shows half its
-    // depth, and a ball a little wider than the opening is then not refused but grazed.
-    let shapes: Vec<ObjectShape> = objs
-        .iter()
-        .map(|ids| {
-            let pts: Vec<Vec3> = ids.iter().map(|&i| points[i as usize]).collect();
-            let mut whole = pts.clone();
-            if let Some(pl) = &plane {
-                whole.extend(mirrored(&pts, pl));
-            }
-            ObjectShape {
-                points: pts.len(),
-                ..ObjectShape::measure(&whole, plane.as_ref())
-            }
-        })
-        .collect();
-    tracing::debug!(?shapes, "object shapes");
-    let world = World {
-        deepen: shapes
-            .iter()
-            .map(|s| params.deepen && s.too_wide(gripper.max_opening_m - DEEPEN_WITHIN_M))
-            .collect(),
-        ..world
     };
     // Objects far wider than the opening across the table and taller than it cannot be
     // closed on from any side (what one view shows of an object is a lower bound of its
