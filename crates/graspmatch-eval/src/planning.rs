@@ -245,8 +245,9 @@ fn place(
 
 /// Whether `placed` (alone on the table of `sim`) can be held: antipodal grasps of its
 /// true mesh (in the trial's friction cone), free of it and the table, are tried in
-/// physics, four at a time, until one holds in its nominal trial or `tries` have failed. Draws that find no antipodal pair
-/// or a colliding gripper are not counted; 50 draws per try at most.
+/// physics, four at a time, until one holds in its nominal trial or `tries` have failed.
+/// Draws that find no antipodal pair or a colliding gripper are not counted; 50 draws per
+/// try at most.
 fn holdable(
     placed: &Placed,
     sim: &SimScene,
