@@ -699,20 +699,26 @@ pub fn generalisation(
 
 /// Fits a calibration of the probability of holding on `outcome`'s grasps (their scores
 /// against the whole database): a logistic model of [`CALIBRATION_FEATURES`], lightly
-/// penalised, with its screen (the same fit without [`NOT_SCREENED`]) in it.
+/// penalised, on every grasp, with its screen in it: the same fit without [`NOT_SCREENED`],
+/// on the planner's candidates alone ([`SCREEN_KIND`]; on every grasp when those are too
+/// few to fit, fewer than ten or all of one outcome).
 pub fn fit_calibration(outcome: &Outcome) -> Result<graspmatch_core::Calibration, ExperimentError> {
     use graspmatch_core::{Calibration, Feature, Features};
-    let samples: Vec<(Features, bool)> = outcome
-        .trials
-        .iter()
-        .map(|t| (t.features(), t.holds()))
-        .collect();
+    let sample = |t: &Trial| (t.features(), t.holds());
+    let samples: Vec<(Features, bool)> = outcome.trials.iter().map(sample).collect();
     let screen_features: Vec<Feature> = CALIBRATION_FEATURES
         .iter()
         .copied()
         .filter(|f| !NOT_SCREENED.contains(f))
         .collect();
-    let screen = Calibration::fit(&screen_features, &samples, 1.0)?;
+    let candidates: Vec<(Features, bool)> = outcome
+        .trials
+        .iter()
+        .filter(|t| t.kind == SCREEN_KIND)
+        .map(sample)
+        .collect();
+    let screen = Calibration::fit(&screen_features, &candidates, 1.0)
+        .or_else(|_| Calibration::fit(&screen_features, &samples, 1.0))?;
     let full = Calibration::fit(CALIBRATION_FEATURES, &samples, 1.0)?;
     Ok(Calibration {
         screen: Some(Box::new(screen)),
@@ -720,6 +726,16 @@ pub fn fit_calibration(outcome: &Outcome) -> Result<graspmatch_core::Calibration
     }
     .validated()?)
 }
+
+/// The grasps the screen is fitted on: what it ranks is the planner's candidates, and the
+/// perturbed and random grasps (most of which collide or close on air) teach it what
+/// separates those from candidates rather than what orders candidates. With the contacts'
+/// alignment in it (stop 37), three seeds of the planning benchmark held the first grasp in
+/// 157 of 195 scenes against 154 fitted on every grasp without it (153 on the candidates
+/// without it, 154 on every grasp with it); in five leave-objects-out folds of `db
+/// default`'s calibration set, 77 of 104 against 71 (docs/generalisation.md, "Fits for
+/// ranking").
+pub const SCREEN_KIND: Kind = Kind::Planner;
 
 /// The features `db calibrate` fits its model on: the scores and the known share, and
 /// two the grid cannot see, the lever of the object's weight about the closing axis and
@@ -742,17 +758,17 @@ pub const CALIBRATION_FEATURES: &[graspmatch_core::Feature] = &[
 ];
 
 /// The features the screen (the model `plan` ranks its candidates by) leaves out: the
-/// nearby score, which costs eight more matches a candidate, and the two read from the
-/// points under the pads. Those two score given grasps better (ROC AUC 0.926 -> 0.935 on the
-/// benchmark's test objects) but, in the screen, lower the planning benchmark's top-1 from
-/// 0.800 to 0.738 (0.785 with the alignment alone): a search over 500 candidates finds
-/// where they are wrong, e.g. a grasp whose far side the view did not see looks narrower
-/// (docs/generalisation.md, "Under the pads"). Again in stop 34, with the shape prior of the
-/// unseen side centred truly and the width alone added to the screen: 146 of 195 scenes'
-/// first grasps held on three seeds, against 151 without it.
+/// nearby score, which costs eight more matches a candidate, and the width under the pads.
+/// The width scores given grasps better (ROC AUC 0.926 -> 0.935 with the alignment on the
+/// benchmark's test objects) but, in the screen, lowered the planning benchmark's top-1
+/// from 0.800 to 0.738: a search over 500 candidates finds where it is wrong, e.g. a grasp
+/// whose far side the view did not see looks narrower (docs/generalisation.md, "Under the
+/// pads"); again in stop 34, with the shape prior of the unseen side centred truly: 146 of
+/// 195 scenes' first grasps held on three seeds, against 151 without it. The contacts'
+/// alignment is screened since stop 37, with the screen fitted on the planner's candidates
+/// ([`SCREEN_KIND`]).
 pub const NOT_SCREENED: &[graspmatch_core::Feature] = &[
     graspmatch_core::Feature::NearbyMatching,
-    graspmatch_core::Feature::ContactAlignment,
     graspmatch_core::Feature::ObservedWidth,
 ];
 
@@ -1164,6 +1180,55 @@ mod tests {
         // The baseline here is 1 - score: it picks the other grasp in each scene.
         assert_eq!(top1(&refs, |t| Scorer::Baseline.of(t, 0)), Some(0.5));
         assert_eq!(top1(&[], |_| 0.0), None);
+    }
+
+    /// An outcome of `planner` planner candidates and as many random grasps: the
+    /// candidates' alignment with the pads says whether they held, the random grasps'
+    /// matching score does.
+    fn outcome(planner: usize) -> Outcome {
+        let mut trials = Vec::new();
+        for i in 0..planner {
+            let held = i % 2 == 0;
+            let mut t = trial(0, Kind::Planner, 0.5, if held { 1.0 } else { 0.0 });
+            t.holding.contact_alignment = if held { 0.95 } else { 0.6 } + 0.001 * i as f32;
+            trials.push(t);
+        }
+        for i in 0..planner.max(20) {
+            let held = i % 3 == 0;
+            let score = if held { 0.9 } else { 0.2 } - 0.001 * i as f64;
+            trials.push(trial(1, Kind::Random, score, if held { 1.0 } else { 0.0 }));
+        }
+        Outcome {
+            trials,
+            scenes: 2,
+            empty_scenes: Vec::new(),
+            db_objects: vec![1],
+            config: MatchConfig::default(),
+        }
+    }
+
+    #[test]
+    fn the_screen_reads_the_alignment_and_is_fitted_on_the_planners_candidates() {
+        use graspmatch_core::Feature;
+        let model = fit_calibration(&outcome(40)).expect("a fit");
+        let screen = model.screen.as_deref().expect("a screen");
+        assert_eq!(model.fitted_on, 80);
+        assert_eq!(screen.fitted_on, 40);
+        assert!(screen.features.contains(&Feature::ContactAlignment));
+        assert!(!screen.features.contains(&Feature::ObservedWidth));
+        assert!(!screen.needs_nearby());
+        let w = |c: &graspmatch_core::Calibration, f: Feature| {
+            c.features
+                .iter()
+                .position(|&g| g == f)
+                .map(|i| c.weights[i])
+        };
+        // Fitted on the candidates alone, the alignment is what it learns from.
+        let align = w(screen, Feature::ContactAlignment).unwrap_or(0.0);
+        assert!(align > 1.0, "alignment weight {align}");
+        // Too few candidates to fit: every grasp.
+        let few = fit_calibration(&outcome(4)).expect("a fit");
+        assert_eq!(few.screen.as_deref().map(|s| s.fitted_on), Some(24));
     }
 
     #[test]

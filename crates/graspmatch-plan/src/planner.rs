@@ -535,7 +535,8 @@ pub fn candidates(
     let mut timings = PlanTimings::default();
     let t = Instant::now();
     let seg = segment(obs, &params.segmentation());
-    // The pads' features only where the ranking reads them (`db calibrate`'s screens do not).
+    // The pads' features only where the ranking reads them (`db calibrate`'s screens read
+    // the contacts' alignment since stop 37; older ones neither).
     let reads_pads = params.score == PlanScore::Probability
         && params
             .calibration

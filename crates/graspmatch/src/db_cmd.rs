@@ -341,10 +341,14 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
     let objects = dir.join(format!("objects-seed1-{}", a.objects));
     if path.exists() && !a.rebuild {
         let db = Database::open(&path)?;
+        // Current: the model reads every feature the current fit does, and its screen
+        // (what `plan` ranks by) every one of them the screen keeps.
         let current = crate::params::calibration_for_db(&db)?.is_some_and(|c| {
-            graspmatch_eval::generalisation::CALIBRATION_FEATURES
-                .iter()
-                .all(|f| c.features.contains(f))
+            use graspmatch_eval::generalisation::{CALIBRATION_FEATURES, NOT_SCREENED};
+            CALIBRATION_FEATURES.iter().all(|f| {
+                c.features.contains(f)
+                    && (NOT_SCREENED.contains(f) || c.screening().features.contains(f))
+            })
         });
         if a.recalibrate {
             drop(db);
@@ -373,7 +377,8 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
             eprintln!(
                 "graspmatch db default: {}: calibrated by an earlier version (its model does \
                  not read all the current one does: the object's lever, the score at nearby \
-                 poses, the contacts' alignment, the observed width); --recalibrate fits \
+                 poses, the contacts' alignment, the observed width, or its screen that \
+                 `plan` ranks by does not read the alignment); --recalibrate fits \
                  the current model in a few minutes (docs/generalisation.md)",
                 path.display()
             );

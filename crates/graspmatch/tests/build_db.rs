@@ -1020,19 +1020,20 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
         "{features:?}"
     );
     // Its screen (what the planner ranks by) is the same fit without the nearby score and
-    // the pads' features.
+    // the width under the pads; it reads the contacts' alignment.
     let screen: Vec<&str> = report["model"]["screen"]["features"]
         .as_array()
         .expect("screen features")
         .iter()
         .filter_map(|f| f.as_str())
         .collect();
-    let not_screened = ["nearby_matching", "contact_alignment", "observed_width"];
-    assert_eq!(screen.len() + 3, features.len(), "{screen:?}");
+    let not_screened = ["nearby_matching", "observed_width"];
+    assert_eq!(screen.len() + 2, features.len(), "{screen:?}");
     assert!(
         not_screened
             .iter()
-            .all(|f| features.contains(f) && !screen.contains(f)),
+            .all(|f| features.contains(f) && !screen.contains(f))
+            && screen.contains(&"contact_alignment"),
         "{screen:?}"
     );
     let trials = report["trials"].as_array().expect("trials");
@@ -1292,7 +1293,8 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
             && fitted.contains("observed_width"),
         "{fitted}"
     );
-    // The screen `plan` ranks by reads neither the nearby score nor the pads' features.
+    // The screen `plan` ranks by reads the contacts' alignment, neither the nearby score
+    // nor the width under the pads.
     let o = graspmatch(&["db", "info", s(&path)]);
     let info = String::from_utf8_lossy(&o.stdout);
     let screen = info
@@ -1302,7 +1304,7 @@ fn the_default_database_is_built_once_calibrated_and_used_without_db() {
     assert!(
         screen.contains("lever_arm")
             && !screen.contains("nearby_matching")
-            && !screen.contains("contact_alignment")
+            && screen.contains("contact_alignment")
             && !screen.contains("observed_width"),
         "{info}"
     );
