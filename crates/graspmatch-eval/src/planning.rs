@@ -559,6 +559,10 @@ pub struct PlanSummary {
     pub top1_interval: [f64; 2],
     /// Share of scenes in which one of the first five held.
     pub top5: f64,
+    /// The first grasp's share of its trials that held (the nominal pose and the perturbed
+    /// ones: a robot's pose error), averaged over the scenes (0 for a scene without a
+    /// grasp): what `top1` is worth when the arm does not reach the pose exactly.
+    pub top1_trials: f64,
     /// Share of scenes without a grasp.
     pub empty: f64,
     /// Scenes without a grasp whose objects all fit the gripper.
@@ -601,6 +605,12 @@ pub fn summarise_plans(name: &str, scenes: &[&SceneResult]) -> PlanSummary {
         top1: share(&|s| s.success_within(1)),
         top1_interval: interval(first_held, scenes.len()),
         top5: share(&|s| s.success_within(5)),
+        top1_trials: scenes
+            .iter()
+            .filter_map(|s| s.grasps.first())
+            .map(|g| f64::from(g.held_share))
+            .sum::<f64>()
+            / n,
         empty: share(&|s| s.grasps.is_empty()),
         empty_fitting: scenes
             .iter()
@@ -660,17 +670,18 @@ pub fn plan_markdown(outcome: &PlanOutcome) -> String {
         }
     ));
     md.push_str(
-        "| scenes | n | top-1 held | top-5 held | no grasp | no grasp, fits | colliding | s per scene | holdable | top-1 held, holdable | unholdable: refused |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| scenes | n | top-1 held | first grasp's trials held | top-5 held | no grasp | no grasp, fits | colliding | s per scene | holdable | top-1 held, holdable | unholdable: refused |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for s in plan_summaries(outcome) {
         if s.scenes == 0 {
             continue;
         }
         md.push_str(&format!(
-            "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {}/{} | {:.2} | {} | {} | {} |\n",
+            "| {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {}/{} | {:.2} | {} | {} | {} |\n",
             s.name,
             s.scenes,
             s.top1,
+            s.top1_trials,
             s.top5,
             s.empty,
             s.empty_fitting,
@@ -801,6 +812,43 @@ pub fn write_plan_report(
 mod tests {
     use super::*;
     use graspmatch_geometry::generate::{Family, generate};
+
+    #[test]
+    fn a_summary_averages_the_first_grasps_trials_over_every_scene() {
+        let grasp = |rank, held, held_share| ExecutedGrasp {
+            rank,
+            score: 0.5,
+            object: Some(0),
+            collides: false,
+            held,
+            held_share,
+            pose: ([0.0; 3], [0.0, 0.0, 0.0, 1.0]),
+        };
+        let scene = |grasps| SceneResult {
+            objects: vec!["a.stl".into()],
+            family: "box".into(),
+            clutter: false,
+            fits: true,
+            refusal: None,
+            scored: 1,
+            holdable: Some(true),
+            grasps,
+            seconds: 0.1,
+        };
+        let scenes = [
+            // Held at the nominal pose, in one of three trials.
+            scene(vec![grasp(0, true, 1.0 / 3.0), grasp(1, true, 1.0)]),
+            scene(vec![grasp(0, false, 0.0), grasp(1, true, 1.0)]),
+            scene(vec![grasp(0, true, 1.0)]),
+            scene(Vec::new()),
+        ];
+        let refs: Vec<&SceneResult> = scenes.iter().collect();
+        let s = summarise_plans("all", &refs);
+        assert!((s.top1 - 0.5).abs() < 1e-12);
+        assert!((s.top5 - 0.75).abs() < 1e-12);
+        // Only the first grasps, and the empty scene counts as 0.
+        assert!((s.top1_trials - (1.0 / 3.0 + 1.0) / 4.0).abs() < 1e-6);
+    }
 
     #[test]
     fn a_drawn_rest_visits_the_stable_poses_and_the_most_probable_is_always_one() {

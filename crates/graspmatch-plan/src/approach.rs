@@ -26,9 +26,19 @@ pub struct SearchParams {
     /// down onto the table, at every sampled point; 0 = none.
     pub top_down_rotations: usize,
     /// Least height of every gripper corner above the support plane, metres: the
-    /// fingertips of a grasp near the table stop here.
+    /// fingertips of a grasp near the table stop here ([`DEFAULT_TABLE_CLEARANCE_M`]).
     pub table_clearance_m: f32,
 }
+
+/// How far above the support plane the fingertips of a grasp near the table stop by
+/// default, metres. A robot's pose error of 3 mm and 3° (the physics trial's perturbations)
+/// puts a fingertip this close through the table in about a quarter of the perturbed
+/// trials of such grasps. 6 mm (measured in stop 37, not kept) fixed that but lowered the
+/// first grasp's success at the nominal pose by 2-3 of 195 planning scenes and the
+/// best-scored candidate's by 3 of 65 new-object scenes on each of two seeds (the matching
+/// score's by 5-8: the database's near-table examples stop at 3 mm; docs/planning.md,
+/// "Table clearance").
+pub const DEFAULT_TABLE_CLEARANCE_M: f32 = 0.003;
 
 impl Default for SearchParams {
     fn default() -> Self {
@@ -37,7 +47,7 @@ impl Default for SearchParams {
             rotations: 2,
             tilts_rad: vec![0.0, -0.5, 0.5],
             top_down_rotations: 4,
-            table_clearance_m: 0.003,
+            table_clearance_m: DEFAULT_TABLE_CLEARANCE_M,
         }
     }
 }

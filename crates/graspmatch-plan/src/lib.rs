@@ -14,7 +14,9 @@
 //! ```
 //! use glam::Vec3;
 //! use graspmatch_core::Gripper;
-//! use graspmatch_plan::approach::{Context, SearchParams, body_corners, poses_at};
+//! use graspmatch_plan::approach::{
+//!     Context, DEFAULT_TABLE_CLEARANCE_M, SearchParams, body_corners, poses_at,
+//! };
 //! use graspmatch_plan::scene::Plane;
 //!
 //! let table = Plane { normal: Vec3::Z, offset: 0.0 };
@@ -26,7 +28,8 @@
 //!          &SearchParams::default(), &mut poses);
 //! // Every pose keeps the gripper 3 mm above the table.
 //! for p in &poses {
-//!     assert!(corners.iter().all(|&c| p.transform_point(c).z >= 0.003 - 1e-4));
+//!     let low = DEFAULT_TABLE_CLEARANCE_M - 1e-4;
+//!     assert!(corners.iter().all(|&c| p.transform_point(c).z >= low));
 //! }
 //! assert!(!poses.is_empty());
 //! ```
