@@ -35,6 +35,7 @@
 //! ```
 
 pub mod approach;
+pub mod footprint;
 pub mod holding;
 pub mod hull;
 pub mod index;

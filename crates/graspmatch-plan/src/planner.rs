@@ -15,6 +15,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::approach::{Context, SearchParams, poses_at};
+use crate::footprint::Footprint;
 use crate::holding::{Holding, HoldingScene};
 use crate::hull::hull_centroid;
 use crate::index::PointIndex;
@@ -79,6 +80,16 @@ pub struct PlanParams {
     /// The least [`Holding::contact_alignment`] of such a grasp (the cosine of the surface's
     /// tilt from the pads): a cap pinched at the fingertips meets them at a slant.
     pub wide_part_alignment: f32,
+    /// A grasp whose level closing line leaves its object's outline on the table
+    /// ([`crate::footprint::Footprint`], with the unseen side's prior) at more than this
+    /// angle to the outline's normal, on either side, within the open pads, is dropped,
+    /// radians (`None`: no test): it squeezes the object out, as a straight-down pinch
+    /// across a box's corner does (45°, above the physics trial's friction cone of 38.7° by
+    /// what a noisy outline adds, is a choice). Off by default: on the planning benchmark
+    /// it changed one first grasp in 195 (a blob's, which held, for one that did not) and
+    /// refused no box, whose pinches that fail are mostly tilted ones across an edge
+    /// (docs/planning.md, "Measured, not kept").
+    pub max_exit_angle_rad: Option<f32>,
     /// Move each candidate that passes the point tests along its closing axis so that the
     /// part between its fingers sits in the middle of the opening (kept only when the moved
     /// pose passes them too), as the database's antipodal grasps are. Off by default: on
@@ -151,6 +162,7 @@ impl Default for PlanParams {
             unseen_clearance_m: 0.002,
             wide_part_travel_m: 0.01,
             wide_part_alignment: 0.8,
+            max_exit_angle_rad: None,
             too_wide_margin_m: 0.05,
             nms_distance_m: 0.01,
             nms_angle_rad: 0.35,
@@ -742,6 +754,9 @@ pub fn candidates(
             kept
         });
     }
+    if let (Some(pl), Some(max)) = (plane.as_ref(), params.max_exit_angle_rad) {
+        drop_slanted(&mut out, &objs, &points, pl, obs, gripper, max);
+    }
     let refusals: Vec<Refusal> = asked
         .iter()
         .copied()
@@ -786,6 +801,56 @@ type Tried = (usize, Vec<(Pose, Option<Reject>)>, usize);
 /// Objects measured wider than the opening by more than this, metres, keep only grasps of
 /// a narrower part ([`PlanParams::wide_part_travel_m`]).
 const WIDE_PART_MARGIN_M: f32 = 0.02;
+
+/// A closing axis counts as level for the outline test when its tilt from the support
+/// plane is at most this (a sine, about 11.5°): the footprint is the cross-section a level
+/// line meets.
+const LEVEL_TILT: f32 = 0.2;
+
+/// Drops the candidates of `out` whose level closing line leaves their object's outline
+/// at more than `max` radians to its normal ([`PlanParams::max_exit_angle_rad`]), counting
+/// them in the objects' tallies.
+fn drop_slanted(
+    out: &mut Found,
+    objs: &[Vec<u32>],
+    points: &[Vec3],
+    plane: &Plane,
+    obs: &Observations,
+    gripper: &Gripper,
+    max: f32,
+) {
+    let mut outlines: Vec<Option<Option<Footprint>>> = vec![None; objs.len()];
+    let reach = 0.5 * gripper.max_opening_m;
+    let keep: Vec<bool> = out
+        .grasps
+        .iter()
+        .map(|(c, pose)| {
+            let outline = outlines[*c].get_or_insert_with(|| {
+                let pts: Vec<Vec3> = objs[*c].iter().map(|&i| points[i as usize]).collect();
+                let side = unseen(obs, mirrored(&pts, plane).into_iter());
+                Footprint::new(pts.into_iter().chain(side), plane)
+            });
+            outline
+                .as_ref()
+                .and_then(|f| {
+                    f.exit_angle(pose.translation, pose.rotation * Vec3::Y, reach, LEVEL_TILT)
+                })
+                .is_none_or(|a| a <= max)
+        })
+        .collect();
+    let mut k = keep.iter();
+    out.pyramids.retain(|_| *k.next().unwrap_or(&true));
+    let mut k = keep.iter();
+    let tallies = &mut out.tallies;
+    out.grasps.retain(|(c, _)| {
+        let kept = *k.next().unwrap_or(&true);
+        if !kept {
+            tallies[*c].kept -= 1;
+            tallies[*c].slanted += 1;
+        }
+        kept
+    });
+}
 
 /// Objects measured wider and taller than the opening less this, metres (one view measures
 /// a ball of 8.53 cm as 8.2), have each approach also tried as deep as its fingers clear.

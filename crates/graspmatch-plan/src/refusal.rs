@@ -22,6 +22,9 @@ pub struct Tally {
     /// The open gripper reaches into unseen space next to an observed surface, or its grid
     /// shows an occupied cell in a finger or the palm.
     pub unseen: usize,
+    /// Poses whose level closing line leaves the object's outline on the table at a slant
+    /// past the friction cone ([`crate::PlanParams::max_exit_angle_rad`], when set).
+    pub slanted: usize,
     /// Poses that passed every test.
     pub kept: usize,
 }
@@ -34,6 +37,7 @@ impl Tally {
         self.hits_points += other.hits_points;
         self.empty += other.empty;
         self.unseen += other.unseen;
+        self.slanted += other.slanted;
         self.kept += other.kept;
     }
 }
@@ -137,12 +141,23 @@ impl std::fmt::Display for Refusal {
                  least score {least:.2}",
                 t.kept
             ),
-            Reason::EveryPoseFails => write!(
-                f,
-                "every one of {} poses tried fails: {} reach below the table, {} hit observed \
-                 points, {} hold too few points, {} reach into unseen space next to a surface",
-                t.tried, t.below_table, t.hits_points, t.empty, t.unseen
-            ),
+            Reason::EveryPoseFails => {
+                write!(
+                    f,
+                    "every one of {} poses tried fails: {} reach below the table, {} hit \
+                     observed points, {} hold too few points, {} reach into unseen space next \
+                     to a surface",
+                    t.tried, t.below_table, t.hits_points, t.empty, t.unseen
+                )?;
+                if t.slanted > 0 {
+                    write!(
+                        f,
+                        ", {} close across its outline at a slant that squeezes it out",
+                        t.slanted
+                    )?;
+                }
+                Ok(())
+            }
         }
     }
 }
@@ -305,6 +320,28 @@ mod tests {
             text.starts_with("object 2 (100 points") && text.contains("too flat"),
             "{text}"
         );
+    }
+
+    #[test]
+    fn every_pose_failing_names_the_slanted_ones_only_when_there_are_some() {
+        let g = Gripper::pr2();
+        let mut t = Tally {
+            tried: 10,
+            hits_points: 7,
+            ..Tally::default()
+        };
+        let text = |t: Tally| refuse(0, &shape(0.05, 0.05), &g, 0.0, 0.003, t, None).to_string();
+        assert!(!text(t).contains("slant"), "{}", text(t));
+        t.slanted = 3;
+        assert!(
+            text(t).contains("3 close across its outline at a slant"),
+            "{}",
+            text(t)
+        );
+        let mut sum = Tally::default();
+        sum.add(&t);
+        sum.add(&t);
+        assert_eq!(sum.slanted, 6);
     }
 
     #[test]

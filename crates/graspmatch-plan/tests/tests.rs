@@ -568,3 +568,34 @@ fn candidates_close_centred_on_the_part_between_the_fingers() {
     assert!(share_centred(&on) > 0.9, "{:?}", on);
     assert!(share_centred(&off) < 0.6, "{:?}", off);
 }
+
+#[test]
+fn a_box_wider_than_the_opening_both_ways_gets_no_level_pinch_across_its_corners() {
+    use graspmatch_plan::candidates;
+    let spec = GridSpec::zhang2011();
+    let gripper = Gripper::pr2();
+    // 9.4 x 12 x 3.5 cm, lying flat: wider than the 8.3 cm opening across both sides, too
+    // low for a finger under it. A level pinch closes on it only across a corner, at 45°
+    // or so to both sides, and squeezes the corner out.
+    let half = Vec3::new(0.047, 0.06, 0.0175);
+    let world = Mesh::cuboid(half).translated(Vec3::new(0.0, 0.0, half.z));
+    let obs = view_of(&world, Vec3::new(0.5, -0.25, 0.45), 5);
+    let level = |pose: &graspmatch_geometry::Pose| (pose.rotation * Vec3::Y).z.abs() <= 0.2;
+    let all = candidates(&obs, &spec, &gripper, &PlanParams::default()).expect("pinches");
+    let corner: Vec<_> = all.grasps.iter().filter(|(_, p)| level(p)).collect();
+    assert!(corner.len() > 50, "{} level pinches", corner.len());
+    for (_, pose) in &corner {
+        let y = pose.rotation * Vec3::Y;
+        // Slanted to both sides of the box: neither along x nor along y.
+        assert!(y.x.abs().min(y.y.abs()) > 0.3, "closing {y:?}");
+    }
+    // The outline test (off by default) drops every one of them, and counts them.
+    let strict = PlanParams {
+        max_exit_angle_rad: Some(std::f32::consts::FRAC_PI_4),
+        ..PlanParams::default()
+    };
+    let kept = candidates(&obs, &spec, &gripper, &strict).expect("others");
+    assert!(!kept.grasps.iter().any(|(_, p)| level(p)));
+    let slanted: usize = kept.tallies.iter().map(|t| t.slanted).sum();
+    assert_eq!(slanted, corner.len());
+}
