@@ -733,7 +733,7 @@ pub fn fit_calibration(outcome: &Outcome) -> Result<graspmatch_core::Calibration
 /// alignment in it (stop 37), three seeds of the planning benchmark held the first grasp in
 /// 157 of 195 scenes against 154 fitted on every grasp without it (153 on the candidates
 /// without it, 154 on every grasp with it); in five leave-objects-out folds of `db
-/// default`'s calibration set, 77 of 104 against 71 (docs/generalisation.md, "Fits for
+/// default`'s calibration set, 76-78 of 104 against 71-73 (docs/generalisation.md, "Fits for
 /// ranking").
 pub const SCREEN_KIND: Kind = Kind::Planner;
 
