@@ -147,21 +147,25 @@ mod tests {
         pts
     }
 
-    /// The plain test: march along the line in 0.1 mm steps to find where it leaves the
-    /// rectangle `w × l` centred at the origin, and read the side it leaves through.
-    fn reference_rect(w: f32, l: f32, c: Vec2, d: Vec2, reach: f32) -> Option<f32> {
+    /// How far from `c` along `dir` the rectangle `w × l` centred at the origin ends, by a
+    /// march in 0.1 mm steps (at most 1 m).
+    fn march(w: f32, l: f32, c: Vec2, dir: Vec2) -> f32 {
         let inside = |p: Vec2| p.x.abs() <= 0.5 * w && p.y.abs() <= 0.5 * l;
-        if !inside(c) {
+        let mut t = 0.0f32;
+        while inside(c + dir * (t + 1e-4)) && t <= 1.0 {
+            t += 1e-4;
+        }
+        t
+    }
+
+    /// The plain test: march along the line to find where it leaves the rectangle `w × l`
+    /// centred at the origin, and read the side it leaves through.
+    fn reference_rect(w: f32, l: f32, c: Vec2, d: Vec2, reach: f32) -> Option<f32> {
+        if c.x.abs() > 0.5 * w || c.y.abs() > 0.5 * l {
             return None;
         }
         let exit = |dir: Vec2| {
-            let mut t = 0.0f32;
-            while inside(c + dir * (t + 1e-4)) {
-                t += 1e-4;
-                if t > 1.0 {
-                    break;
-                }
-            }
+            let t = march(w, l, c, dir);
             let p = c + dir * t;
             // The side nearer the exit point.
             let gaps = [
@@ -242,15 +246,7 @@ mod tests {
             };
             match (got, want) {
                 (Some(g), Some(r)) => {
-                    let exits = [-1.0f32, 1.0].map(|s| {
-                        let mut t = 0.0f32;
-                        while (c + d * s * (t + 1e-4)).x.abs() <= 0.5 * w
-                            && (c + d * s * (t + 1e-4)).y.abs() <= 0.5 * l && t < 1.0
-                        {
-                            t += 1e-4;
-                        }
-                        s * t
-                    });
+                    let exits = [-1.0f32, 1.0].map(|s| s * march(w, l, c, d * s));
                     if !exits.iter().any(|&t| near_corner(t)) {
                         prop_assert!((g - r).abs() < 0.02, "{} against {}", g, r);
                     }
@@ -258,18 +254,7 @@ mod tests {
                 (None, None) => {}
                 _ => {
                     // Only at the edge of the reach.
-                    let ends: Vec<f32> = [d, -d]
-                        .iter()
-                        .map(|&dir| {
-                            let mut t = 0.0f32;
-                            while (c + dir * (t + 1e-4)).x.abs() <= 0.5 * w
-                                && (c + dir * (t + 1e-4)).y.abs() <= 0.5 * l && t < 1.0
-                            {
-                                t += 1e-4;
-                            }
-                            t
-                        })
-                        .collect();
+                    let ends = [d, -d].map(|dir| march(w, l, c, dir));
                     prop_assert!(
                         ends.iter().any(|&t| (t - reach).abs() < 2e-3),
                         "{:?} against {:?}, exits {:?}", got, want, ends

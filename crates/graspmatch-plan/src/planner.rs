@@ -743,16 +743,7 @@ pub fn candidates(
                 }
             })
             .collect();
-        let mut k = keep.iter();
-        out.pyramids.retain(|_| *k.next().unwrap_or(&true));
-        let mut k = keep.iter();
-        out.grasps.retain(|(c, _)| {
-            let kept = *k.next().unwrap_or(&true);
-            if !kept {
-                out.tallies[*c].kept -= 1;
-            }
-            kept
-        });
+        out.retain(&keep, |_| {});
     }
     if let (Some(pl), Some(max)) = (plane.as_ref(), params.max_exit_angle_rad) {
         drop_slanted(&mut out, &objs, &points, pl, obs, gripper, max);
@@ -838,18 +829,7 @@ fn drop_slanted(
                 .is_none_or(|a| a <= max)
         })
         .collect();
-    let mut k = keep.iter();
-    out.pyramids.retain(|_| *k.next().unwrap_or(&true));
-    let mut k = keep.iter();
-    let tallies = &mut out.tallies;
-    out.grasps.retain(|(c, _)| {
-        let kept = *k.next().unwrap_or(&true);
-        if !kept {
-            tallies[*c].kept -= 1;
-            tallies[*c].slanted += 1;
-        }
-        kept
-    });
+    out.retain(&keep, |t| t.slanted += 1);
 }
 
 /// Objects measured wider and taller than the opening less this, metres (one view measures
@@ -867,6 +847,26 @@ struct Found {
     pyramids: Vec<Pyramid>,
     tallies: Vec<Tally>,
     extraction: Duration,
+}
+
+impl Found {
+    /// Keeps the candidates whose `keep` is true (one per candidate, in order) with their
+    /// grids; each dropped one leaves its object's kept count and is told to `dropped` (its
+    /// object's tally: what stopped it).
+    fn retain(&mut self, keep: &[bool], mut dropped: impl FnMut(&mut Tally)) {
+        let mut k = keep.iter();
+        self.pyramids.retain(|_| *k.next().unwrap_or(&true));
+        let mut k = keep.iter();
+        let tallies = &mut self.tallies;
+        self.grasps.retain(|(c, _)| {
+            let kept = *k.next().unwrap_or(&true);
+            if !kept {
+                tallies[*c].kept -= 1;
+                dropped(&mut tallies[*c]);
+            }
+            kept
+        });
+    }
 }
 
 /// The scene as the search sees it.
