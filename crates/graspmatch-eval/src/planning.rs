@@ -633,6 +633,55 @@ pub fn summarise_plans(name: &str, scenes: &[&SceneResult]) -> PlanSummary {
     }
 }
 
+/// The first grasps of single-object scenes by the score `plan` gave them: what a
+/// caller can read into that score. One band of scores and the first grasps in it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FirstGraspBand {
+    /// Scores in `[lo, hi)` (the last band includes its upper end).
+    pub lo: f64,
+    /// Upper end.
+    pub hi: f64,
+    /// First grasps in the band.
+    pub count: usize,
+    /// Their mean score.
+    pub mean_score: f64,
+    /// Share of them whose nominal trial held.
+    pub held: f64,
+    /// Their mean share of trials held (nominal and perturbed).
+    pub trials_held: f64,
+}
+
+/// The bands [`first_grasp_bands`] reports, as score limits: finer at the top, where most
+/// first grasps are (a plan's first grasp is the best of hundreds).
+pub const FIRST_GRASP_BANDS: [f64; 6] = [0.0, 0.5, 0.7, 0.8, 0.9, 1.0];
+
+/// The first grasps of `scenes` (scenes without one are left out) in the
+/// [`FIRST_GRASP_BANDS`]; empty bands too.
+pub fn first_grasp_bands(scenes: &[&SceneResult]) -> Vec<FirstGraspBand> {
+    let last = FIRST_GRASP_BANDS.len() - 2;
+    FIRST_GRASP_BANDS
+        .windows(2)
+        .enumerate()
+        .map(|(b, w)| {
+            let (lo, hi) = (w[0], w[1]);
+            let firsts: Vec<&ExecutedGrasp> = scenes
+                .iter()
+                .filter_map(|s| s.grasps.first())
+                .filter(|g| g.score >= lo && (g.score < hi || (b == last && g.score <= hi)))
+                .collect();
+            let n = firsts.len().max(1) as f64;
+            FirstGraspBand {
+                lo,
+                hi,
+                count: firsts.len(),
+                mean_score: firsts.iter().map(|g| g.score).sum::<f64>() / n,
+                held: firsts.iter().filter(|g| g.held).count() as f64 / n,
+                trials_held: firsts.iter().map(|g| f64::from(g.held_share)).sum::<f64>() / n,
+            }
+        })
+        .collect()
+}
+
 /// Summaries: single objects, clutter, all, then each family of single objects.
 pub fn plan_summaries(outcome: &PlanOutcome) -> Vec<PlanSummary> {
     let all: Vec<&SceneResult> = outcome.scenes.iter().collect();
@@ -721,6 +770,26 @@ pub fn plan_markdown(outcome: &PlanOutcome) -> String {
         "\n95 % intervals of top-1 held (Wilson): {}.\n",
         intervals.join("; ")
     ));
+    let single: Vec<&SceneResult> = outcome.scenes.iter().filter(|s| !s.clutter).collect();
+    let bands = first_grasp_bands(&single);
+    if bands.iter().any(|b| b.count > 0) {
+        // The score is the ranking's (for a calibrated database, the screen's probability),
+        // and the first grasp is the best of many: selection makes it optimistic.
+        md.push_str(
+            "
+Single objects' first grasps by their score:
+
+             | score | first grasps | mean score | nominal trial held | trials held |
+             |---|---|---|---|---|
+",
+        );
+        for b in bands.iter().filter(|b| b.count > 0) {
+            md.push_str(&format!(
+                "| {:.1}-{:.1} | {} | {:.3} | {:.3} | {:.3} |\n",
+                b.lo, b.hi, b.count, b.mean_score, b.held, b.trials_held
+            ));
+        }
+    }
     let refused: Vec<&SceneResult> = outcome
         .scenes
         .iter()
@@ -848,6 +917,49 @@ mod tests {
         assert!((s.top5 - 0.75).abs() < 1e-12);
         // Only the first grasps, and the empty scene counts as 0.
         assert!((s.top1_trials - (1.0 / 3.0 + 1.0) / 4.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn first_grasps_fall_in_one_band_each_and_only_the_first_counts() {
+        let grasp = |rank, score, held, held_share| ExecutedGrasp {
+            rank,
+            score,
+            object: Some(0),
+            collides: false,
+            held,
+            held_share,
+            pose: ([0.0; 3], [0.0, 0.0, 0.0, 1.0]),
+        };
+        let scene = |grasps| SceneResult {
+            objects: vec!["a.stl".into()],
+            family: "box".into(),
+            clutter: false,
+            fits: true,
+            refusal: None,
+            scored: 1,
+            holdable: Some(true),
+            grasps,
+            seconds: 0.1,
+        };
+        let scenes = [
+            scene(vec![grasp(0, 0.95, true, 1.0), grasp(1, 0.3, false, 0.0)]),
+            scene(vec![grasp(0, 1.0, false, 1.0 / 3.0)]),
+            scene(vec![grasp(0, 0.85, false, 0.0)]),
+            scene(vec![grasp(0, 0.5, true, 2.0 / 3.0)]),
+            scene(Vec::new()),
+        ];
+        let refs: Vec<&SceneResult> = scenes.iter().collect();
+        let bands = first_grasp_bands(&refs);
+        assert_eq!(bands.len(), FIRST_GRASP_BANDS.len() - 1);
+        let counts: Vec<usize> = bands.iter().map(|b| b.count).collect();
+        // 0.3 is a second grasp; 1.0 lands in the top band; 0.5 starts the second band.
+        assert_eq!(counts, [0, 1, 0, 1, 2]);
+        let top = bands[4];
+        assert!((top.mean_score - 0.975).abs() < 1e-12);
+        assert!((top.held - 0.5).abs() < 1e-12);
+        assert!((top.trials_held - (1.0 + 1.0 / 3.0) / 2.0).abs() < 1e-6);
+        assert_eq!(bands[3].held, 0.0);
+        assert!((bands[1].trials_held - 2.0 / 3.0).abs() < 1e-6);
     }
 
     #[test]
