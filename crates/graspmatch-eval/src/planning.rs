@@ -682,6 +682,29 @@ pub fn first_grasp_bands(scenes: &[&SceneResult]) -> Vec<FirstGraspBand> {
         .collect()
 }
 
+/// The Markdown table of `bands` (its non-empty ones) with its heading; empty when every
+/// band is.
+pub fn first_grasp_table(bands: &[FirstGraspBand]) -> String {
+    let mut md = String::new();
+    if bands.iter().all(|b| b.count == 0) {
+        return md;
+    }
+    // The score is the ranking's (for a calibrated database, the screen's probability), and
+    // the first grasp is the best of many: selection makes it optimistic.
+    md.push_str(
+        "\nSingle objects' first grasps by their score:\n\n\
+         | score | first grasps | mean score | nominal trial held | trials held |\n\
+         |---|---|---|---|---|\n",
+    );
+    for b in bands.iter().filter(|b| b.count > 0) {
+        md.push_str(&format!(
+            "| {:.1}-{:.1} | {} | {:.3} | {:.3} | {:.3} |\n",
+            b.lo, b.hi, b.count, b.mean_score, b.held, b.trials_held
+        ));
+    }
+    md
+}
+
 /// Summaries: single objects, clutter, all, then each family of single objects.
 pub fn plan_summaries(outcome: &PlanOutcome) -> Vec<PlanSummary> {
     let all: Vec<&SceneResult> = outcome.scenes.iter().collect();
@@ -771,25 +794,7 @@ pub fn plan_markdown(outcome: &PlanOutcome) -> String {
         intervals.join("; ")
     ));
     let single: Vec<&SceneResult> = outcome.scenes.iter().filter(|s| !s.clutter).collect();
-    let bands = first_grasp_bands(&single);
-    if bands.iter().any(|b| b.count > 0) {
-        // The score is the ranking's (for a calibrated database, the screen's probability),
-        // and the first grasp is the best of many: selection makes it optimistic.
-        md.push_str(
-            "
-Single objects' first grasps by their score:
-
-             | score | first grasps | mean score | nominal trial held | trials held |
-             |---|---|---|---|---|
-",
-        );
-        for b in bands.iter().filter(|b| b.count > 0) {
-            md.push_str(&format!(
-                "| {:.1}-{:.1} | {} | {:.3} | {:.3} | {:.3} |\n",
-                b.lo, b.hi, b.count, b.mean_score, b.held, b.trials_held
-            ));
-        }
-    }
+    md.push_str(&first_grasp_table(&first_grasp_bands(&single)));
     let refused: Vec<&SceneResult> = outcome
         .scenes
         .iter()
@@ -960,6 +965,13 @@ mod tests {
         assert!((top.trials_held - (1.0 + 1.0 / 3.0) / 2.0).abs() < 1e-6);
         assert_eq!(bands[3].held, 0.0);
         assert!((bands[1].trials_held - 2.0 / 3.0).abs() < 1e-6);
+        // A table of the three non-empty bands, every row of it starting at the margin.
+        let table = first_grasp_table(&bands);
+        let rows: Vec<&str> = table.lines().filter(|l| l.starts_with('|')).collect();
+        assert_eq!(rows.len(), 2 + 3, "{table}");
+        assert!(rows[2].starts_with("| 0.5-0.7 | 1 | 0.500 |"), "{table}");
+        assert!(table.lines().all(|l| !l.starts_with(' ')), "{table}");
+        assert!(first_grasp_table(&first_grasp_bands(&[])).is_empty());
     }
 
     #[test]
