@@ -18,6 +18,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::CoreError;
+use crate::selection::SelectionMap;
 
 /// A feature of an evaluation the calibration model reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -172,6 +173,11 @@ pub struct Calibration {
     /// exploits: `graspmatch_eval::generalisation::NOT_SCREENED`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub screen: Option<Box<Calibration>>,
+    /// What the [`Self::screening`] model's probability of the grasps a planner returns
+    /// (the best of its candidates) is worth: the map to the chance they hold, fitted on
+    /// the calibration objects' own plans (`db calibrate` since stop 38; absent before).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub selected: Option<SelectionMap>,
 }
 
 impl Calibration {
@@ -197,7 +203,17 @@ impl Calibration {
             .screen
             .map(|s| s.validated().map(Box::new))
             .transpose()?;
-        Ok(Self { screen, ..self })
+        if screen.as_ref().is_some_and(|s| s.selected.is_some()) {
+            return Err(CoreError::InvalidCalibration(
+                "a calibration's selection map belongs to it, not to its screen".into(),
+            ));
+        }
+        let selected = self.selected.map(SelectionMap::validated).transpose()?;
+        Ok(Self {
+            screen,
+            selected,
+            ..self
+        })
     }
 
     /// Whether a feature it reads is measured on the scene around the grid
@@ -224,6 +240,19 @@ impl Calibration {
             Some(s) if self.needs_nearby() => s,
             _ => self,
         }
+    }
+
+    /// The chance that a grasp a planner returned, which its [`Self::screening`] model
+    /// gave probability `p`, holds: `p` through [`Self::selected`] (`p` itself without a
+    /// map).
+    pub fn selected_probability(&self, p: f64) -> f64 {
+        self.selected.map_or(p, |m| m.apply(p))
+    }
+
+    /// The screening model's probability whose [`Self::selected_probability`] is `q`: a
+    /// least score for returned grasps on the scale the candidates are ranked by.
+    pub fn screening_threshold(&self, q: f64) -> f64 {
+        self.selected.map_or(q, |m| m.inverse(q))
     }
 
     /// The probability that a grasp with features `x` holds, in (0, 1).
@@ -317,6 +346,7 @@ impl Calibration {
             bias: beta[0],
             fitted_on: samples.len(),
             screen: None,
+            selected: None,
         }
         .validated()
     }
@@ -419,6 +449,7 @@ mod tests {
             bias: -2.0,
             fitted_on: 10,
             screen: None,
+            selected: None,
         };
         assert!(new.needs_scene());
         assert_eq!(
@@ -487,6 +518,7 @@ mod tests {
                 bias,
                 fitted_on: 0,
                 screen: None,
+                selected: None,
             };
             let f = Features {
                 matching: m,
@@ -537,6 +569,7 @@ mod tests {
             bias: 0.0,
             fitted_on: 1,
             screen: None,
+            selected: None,
         };
         assert!(bad.validated().is_err());
     }
@@ -549,6 +582,7 @@ mod tests {
             bias: -2.0,
             fitted_on: 20,
             screen: None,
+            selected: None,
         };
         let full = Calibration {
             features: vec![Feature::Matching, Feature::NearbyMatching],
@@ -556,6 +590,7 @@ mod tests {
             bias: -2.5,
             fitted_on: 20,
             screen: Some(Box::new(screen.clone())),
+            selected: None,
         }
         .validated()
         .expect("a valid model");
@@ -572,9 +607,44 @@ mod tests {
         let text = toml::to_string(&full).expect("toml");
         let back: Calibration = toml::from_str(&text).expect("read back");
         assert_eq!(back, full);
+        // So does a selection map; without one the selected probability is the screen's.
+        assert_eq!(full.selected_probability(0.85), 0.85);
+        let mapped = Calibration {
+            selected: Some(SelectionMap {
+                bias: -3.0,
+                slope: 2.5,
+                fitted_on: 104,
+            }),
+            ..full.clone()
+        };
+        let text = toml::to_string(&mapped).expect("toml");
+        let back: Calibration = toml::from_str(&text).expect("read back");
+        assert_eq!(back, mapped);
+        let p = mapped.selected_probability(0.85);
+        assert!(p < 0.85, "{p}");
+        assert!((mapped.screening_threshold(p) - 0.85).abs() < 1e-9);
+        assert!(mapped.clone().validated().is_ok());
+        // A map on the screen, or a decreasing one, is refused.
+        let bad = Calibration {
+            screen: Some(Box::new(Calibration {
+                selected: mapped.selected,
+                ..screen.clone()
+            })),
+            ..full.clone()
+        };
+        assert!(bad.validated().is_err());
+        let bad = Calibration {
+            selected: Some(SelectionMap {
+                slope: 0.0,
+                ..SelectionMap::IDENTITY
+            }),
+            ..full.clone()
+        };
+        assert!(bad.validated().is_err());
         // A screen that reads the nearby score is refused, as is a bad weight inside it.
         let bad = Calibration {
             screen: Some(Box::new(full.clone())),
+            selected: None,
             ..full.clone()
         };
         assert!(bad.validated().is_err());

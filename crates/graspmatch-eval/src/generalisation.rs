@@ -276,7 +276,7 @@ fn object_subset(total: usize, count: usize, seed: u64) -> Vec<usize> {
 }
 
 /// The entries of `objects` of `view` as a database of their own.
-fn sub_database(
+pub(crate) fn sub_database(
     view: &DatabaseView<'_>,
     ranges: &[std::ops::Range<u32>],
     objects: &[usize],

@@ -344,9 +344,12 @@ pub fn plan_benchmark(
         return Err(ExperimentError::Other("no test objects".into()));
     }
     let view = db.view_for(labels)?;
-    let _ = object_ranges(db)?;
+    let ranges = object_ranges(db)?;
     let gripper: Gripper = db.metadata().gripper.clone();
-    let matcher = Matcher::new(view, config.clone(), &gripper)?;
+    let matcher = Matcher::new(view.clone(), config.clone(), &gripper)?;
+    // A scene of objects the database holds (`db calibrate`'s plans of its calibration
+    // objects) is planned against the database without them, built once per such set.
+    let mut without: Option<(Vec<usize>, graspmatch_core::GridDatabase)> = None;
     let mut layouts: Vec<Vec<(usize, f32, Vec3)>> = Vec::new();
     for (o, _) in objects.iter().enumerate() {
         for _ in 0..params.views.max(1) {
@@ -429,10 +432,33 @@ pub fn plan_benchmark(
         let fits = placed
             .iter()
             .all(|p| p.narrowest_m <= gripper.max_opening_m - 0.004);
+        let mut held_out: Vec<usize> = layout
+            .iter()
+            .filter_map(|&(o, _, _)| objects[o].held_out)
+            .collect();
+        held_out.sort_unstable();
+        held_out.dedup();
+        let own_matcher;
+        let matcher = if held_out.is_empty() {
+            &matcher
+        } else {
+            let grids = match &mut without {
+                Some((k, g)) if *k == held_out => &*g,
+                slot => {
+                    let others: Vec<usize> = (0..ranges.len())
+                        .filter(|o| held_out.binary_search(o).is_err())
+                        .collect();
+                    let g = crate::generalisation::sub_database(&view, &ranges, &others)?;
+                    &slot.insert((held_out, g)).1
+                }
+            };
+            own_matcher = Matcher::new(grids.view(), config.clone(), &gripper)?;
+            &own_matcher
+        };
         let t = Instant::now();
         let result = plan(
             &obs,
-            &matcher,
+            matcher,
             &gripper,
             &PlanParams {
                 top_k: params.top.max(1),

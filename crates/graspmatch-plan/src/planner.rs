@@ -116,9 +116,9 @@ pub struct PlanParams {
     pub clearance_m: f32,
     /// The calibration [`PlanScore::Probability`] ranks by.
     pub calibration: Option<graspmatch_core::Calibration>,
-    /// The least score a returned grasp must have (the ranking score, in [0, 1]); an
-    /// object whose every candidate scores below it is refused. 0 by default: only a
-    /// calibrated probability ([`DEFAULT_MIN_PROBABILITY`]) means the same on every
+    /// The least score a returned grasp must have (its [`PlannedGrasp::score`], in
+    /// [0, 1]); an object whose every candidate scores below it is refused. 0 by default:
+    /// only a calibrated probability ([`DEFAULT_MIN_PROBABILITY`]) means the same on every
     /// database.
     pub min_score: f64,
 }
@@ -203,7 +203,9 @@ pub struct PlannedGrasp {
     /// What the view says about holding it beyond its grid (the grasped object's lever).
     pub holding: Holding,
     /// The score it was ranked by ([`PlanParams::score`]; a calibration that reads the
-    /// nearby score ranks by its screen), in [0, 1].
+    /// nearby score ranks by its screen), in [0, 1]; for a calibration with a selection
+    /// map ([`graspmatch_core::Calibration::selected`]), that probability through the map:
+    /// the chance that a grasp the planner returns holds.
     pub score: f64,
 }
 
@@ -478,8 +480,20 @@ pub fn plan(
         .collect();
     let objects: Vec<usize> = cands.iter().map(|&(c, _)| c).collect();
     let poses: Vec<Pose> = cands.iter().map(|&(_, p)| p).collect();
+    // Candidates are ranked by the screen's probability; the grasps returned are reported,
+    // and held to the least score, on the scale of what such a selected grasp is worth
+    // (the calibration's selection map; monotone, so the ranking is the same).
+    let selection = match (params.score, &params.calibration) {
+        (PlanScore::Probability, Some(c)) => c.selected,
+        _ => None,
+    };
+    let reported = |v: f64| selection.map_or(v, |m| m.apply(v));
+    let ranking = PlanParams {
+        min_score: selection.map_or(params.min_score, |m| m.inverse(params.min_score)),
+        ..params.clone()
+    };
     let ranked = crate::ranking::match_bounded(
-        matcher, &pyramids, &objects, &base, &holdings, &poses, params,
+        matcher, &pyramids, &objects, &base, &holdings, &poses, &ranking,
     )?;
     timings.matching = t.elapsed();
 
@@ -491,7 +505,7 @@ pub fn plan(
         best[objects[r.index]] = best[objects[r.index]].max(r.value);
     }
     for (c, &b) in best.iter().enumerate() {
-        if b.is_finite() && b < params.min_score {
+        if b.is_finite() && b < ranking.min_score {
             refusals.push(refuse(
                 c,
                 &shapes[c],
@@ -499,12 +513,12 @@ pub fn plan(
                 params.too_wide_margin_m,
                 params.search.table_clearance_m,
                 tallies[c],
-                Some((b, params.min_score)),
+                Some((reported(b), params.min_score)),
             ));
         }
     }
     refusals.sort_by_key(|r| r.cluster);
-    let kept: Vec<PlannedGrasp> = crate::ranking::select(&ranked, &poses, params)
+    let kept: Vec<PlannedGrasp> = crate::ranking::select(&ranked, &poses, &ranking)
         .into_iter()
         .map(|at| {
             let r = &ranked[at];
@@ -514,7 +528,7 @@ pub fn plan(
                 evaluation: r.evaluation.clone(),
                 baseline: base[r.index],
                 holding: holdings[r.index],
-                score: r.value,
+                score: reported(r.value),
             }
         })
         .collect();

@@ -294,6 +294,7 @@ proptest! {
                 bias,
                 fitted_on: 0,
                 screen: None,
+                selected: None,
             }),
             ..PlanParams::default()
         };

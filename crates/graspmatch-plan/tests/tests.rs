@@ -53,6 +53,18 @@ fn database_of(meshes: &[Mesh], spec: &GridSpec) -> GridDatabase {
 }
 
 /// The shapes resting on the table in their most probable pose, side by side.
+/// The first two shapes of [`scene`] on a table, seen once by a noisy camera.
+fn two_objects_seen_once() -> Observations {
+    let objects = scene(&[0, 1]);
+    let cam = look_at(Vec3::new(0.6, -0.2, 0.5), Vec3::new(0.0, 0.0, 0.04));
+    let sim = SimScene::new(&objects, Some(0.0)).expect("sim");
+    Observations::new(vec![View::Depth {
+        image: sim.render(&Intrinsics::vga(), &cam, &NoiseModel::kinect(), 3),
+        world_from_camera: cam,
+    }])
+    .expect("obs")
+}
+
 fn scene(order: &[usize]) -> Vec<Mesh> {
     let mut y = -0.12;
     order
@@ -454,20 +466,14 @@ fn a_calibration_reading_the_nearby_score_plans_by_its_screen_and_the_nearby_sco
     let db = database(&spec);
     let matcher =
         Matcher::new(db.view(), MatchConfig::relaxed(), &Gripper::pr2()).expect("matcher");
-    let objects = scene(&[0, 1]);
-    let cam = look_at(Vec3::new(0.6, -0.2, 0.5), Vec3::new(0.0, 0.0, 0.04));
-    let sim = SimScene::new(&objects, Some(0.0)).expect("sim");
-    let obs = Observations::new(vec![View::Depth {
-        image: sim.render(&Intrinsics::vga(), &cam, &NoiseModel::kinect(), 3),
-        world_from_camera: cam,
-    }])
-    .expect("obs");
+    let obs = two_objects_seen_once();
     let screen = Calibration {
         features: vec![Feature::Matching, Feature::Baseline],
         weights: vec![4.0, 1.0],
         bias: -3.0,
         fitted_on: 0,
         screen: None,
+        selected: None,
     };
     let full = Calibration {
         features: vec![
@@ -479,6 +485,7 @@ fn a_calibration_reading_the_nearby_score_plans_by_its_screen_and_the_nearby_sco
         bias: -4.0,
         fitted_on: 0,
         screen: Some(Box::new(screen.clone())),
+        selected: None,
     };
     let params = |c: &Calibration| PlanParams {
         candidates: 120,
@@ -518,6 +525,75 @@ fn a_calibration_reading_the_nearby_score_plans_by_its_screen_and_the_nearby_sco
             / poses.len() as f64;
         assert!((n - mean).abs() < 1e-12, "{n} vs {mean}");
         assert!((0.0..=1.0).contains(&n));
+    }
+}
+
+#[test]
+fn a_selection_map_changes_the_reported_scores_and_the_least_score_not_the_ranking() {
+    use graspmatch_core::{Calibration, Feature, SelectionMap};
+    let spec = GridSpec::zhang2011();
+    let db = database(&spec);
+    let matcher =
+        Matcher::new(db.view(), MatchConfig::relaxed(), &Gripper::pr2()).expect("matcher");
+    let obs = two_objects_seen_once();
+    let model = Calibration {
+        features: vec![Feature::Matching, Feature::Baseline],
+        weights: vec![4.0, 1.0],
+        bias: -2.0,
+        fitted_on: 0,
+        screen: None,
+        selected: None,
+    };
+    // Below 0.98 (logit 4), it pulls a probability down, as an optimistic one is.
+    let map = SelectionMap {
+        bias: -4.0,
+        slope: 2.0,
+        fitted_on: 50,
+    };
+    let mapped = Calibration {
+        selected: Some(map),
+        ..model.clone()
+    };
+    let params = |c: &Calibration, min_score: f64| PlanParams {
+        candidates: 120,
+        top_k: 6,
+        score: PlanScore::Probability,
+        calibration: Some(c.clone()),
+        min_score,
+        ..PlanParams::default()
+    };
+    let plain = plan(&obs, &matcher, &Gripper::pr2(), &params(&model, 0.0)).expect("plan");
+    let through = plan(&obs, &matcher, &Gripper::pr2(), &params(&mapped, 0.0)).expect("plan");
+    assert!(plain.grasps.len() >= 3);
+    assert_eq!(plain.grasps.len(), through.grasps.len());
+    for (a, b) in plain.grasps.iter().zip(&through.grasps) {
+        assert_eq!(a.pose, b.pose);
+        assert!((map.apply(a.score) - b.score).abs() < 1e-12);
+        assert!(b.score < a.score, "{} against {}", b.score, a.score);
+    }
+    // A least score between the mapped scores of the second and third grasps keeps two,
+    // and keeps them on the mapped scale.
+    let least = 0.5 * (through.grasps[1].score + through.grasps[2].score);
+    let kept = plan(&obs, &matcher, &Gripper::pr2(), &params(&mapped, least)).expect("plan");
+    assert_eq!(kept.grasps.len(), 2);
+    assert!(kept.grasps.iter().all(|g| g.score >= least));
+    // Above every mapped score, the object is refused and the refusal says the mapped best.
+    let best = through.grasps[0].score;
+    match plan(
+        &obs,
+        &matcher,
+        &Gripper::pr2(),
+        &params(&mapped, best + 1e-3),
+    ) {
+        Err(graspmatch_plan::PlanError::NoGrasp(refusals)) => {
+            let said = refusals
+                .iter()
+                .map(|r| r.to_string())
+                .collect::<Vec<_>>()
+                .join("; ");
+            assert!(said.contains(&format!("{best:.2}")), "{said}");
+        }
+        other => panic!("expected a refusal, got {other:?}"),
     }
 }
 

@@ -130,6 +130,12 @@ fn info(db: &Database) -> anyhow::Result<()> {
             if let Some(s) = c.screen.as_deref().filter(|_| c.needs_nearby()) {
                 println!("  plan ranks  by p = {s}");
             }
+            if let Some(m) = c.selected {
+                println!(
+                    "  plan reports {m} (fitted on {} first grasps)",
+                    m.fitted_on
+                );
+            }
         }
         Ok(None) => {
             let newer = graspmatch_pipeline::settings::newer_calibration_features(db);
@@ -341,15 +347,20 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
     let objects = dir.join(format!("objects-seed1-{}", a.objects));
     if path.exists() && !a.rebuild {
         let db = Database::open(&path)?;
-        // Current: the model reads every feature the current fit does, and its screen
-        // (what `plan` ranks by) every one of them the screen keeps.
+        // Current: the model reads every feature the current fit does, its screen (what
+        // `plan` ranks by) every one of them the screen keeps, and the calibration tried to
+        // fit what the probability of plan's returned grasps is worth (since stop 38).
         let current = crate::params::calibration_for_db(&db)?.is_some_and(|c| {
             use graspmatch_eval::generalisation::{CALIBRATION_FEATURES, NOT_SCREENED};
             CALIBRATION_FEATURES.iter().all(|f| {
                 c.features.contains(f)
                     && (NOT_SCREENED.contains(f) || c.screening().features.contains(f))
             })
-        });
+        }) && db
+            .metadata()
+            .build
+            .get("calibration_first_grasps")
+            .is_some();
         if a.recalibrate {
             drop(db);
             if !objects.is_dir() {
@@ -378,7 +389,8 @@ pub fn default_db(a: &crate::cli::DefaultDbArgs) -> anyhow::Result<()> {
                 "graspmatch db default: {}: calibrated by an earlier version (its model does \
                  not read all the current one does: the object's lever, the score at nearby \
                  poses, the contacts' alignment, the observed width, or its screen that \
-                 `plan` ranks by does not read the alignment); --recalibrate fits \
+                 `plan` ranks by does not read the alignment, or it has no map of what the \
+                 probability of `plan`'s returned grasps is worth); --recalibrate fits \
                  the current model in a few minutes (docs/generalisation.md)",
                 path.display()
             );

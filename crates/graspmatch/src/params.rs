@@ -165,6 +165,7 @@ mod tests {
             bias: -2.0,
             fitted_on: 100,
             screen: None,
+            selected: None,
         };
         let calibrated = db_with(
             "calibrated",

@@ -997,6 +997,15 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
     let cal = out.join("calibrated.gmdb");
     let o = calibrate(&cal, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Then each calibration object is planned in new views (two each), its own grasps left
+    // out, and the first grasps tried; four are too few for the map of what plan's
+    // probability is worth, which says so.
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        said.contains("the first grasps of 4 plans of the calibration objects held in")
+            && said.contains("too few"),
+        "{said}"
+    );
     let o = graspmatch(&["db", "verify", s(&cal)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // The report of the fit: every grasp with its features beyond the grid, the model
@@ -1007,6 +1016,15 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(rep.join("calibration.json")).expect("report"))
             .expect("json");
+    // The plans' first grasps it tried to fit the selection map on, one a scene.
+    let firsts = report["first_grasps"].as_array().expect("first grasps");
+    assert_eq!(firsts.len(), 4, "{firsts:?}");
+    assert!(firsts.iter().all(|g| {
+        g["score"]
+            .as_f64()
+            .is_some_and(|p| (0.0..=1.0).contains(&p))
+            && g["held"].is_boolean()
+    }));
     let features: Vec<&str> = report["model"]["features"]
         .as_array()
         .expect("features")

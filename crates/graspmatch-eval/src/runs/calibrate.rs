@@ -4,15 +4,17 @@
 
 use std::path::PathBuf;
 
-use graspmatch_core::Calibration;
+use graspmatch_core::{Calibration, SelectionMap};
 use graspmatch_db::Database;
 use graspmatch_pipeline::{Progress, Stage};
+use graspmatch_plan::{PlanParams, PlanScore};
 
 use super::benchmark::{SceneRequest, collect_scenes};
-use super::objects::Held;
+use super::objects::{Held, test_objects};
 use super::{out_dir, write_json, write_text};
 use crate::experiments::ExperimentError;
 use crate::generalisation::{Outcome, Scorer, ScorerSummary, Trial, fit_calibration, summarise};
+use crate::planning::PlanBenchParams;
 use crate::tune::{TuneOutcome, TuneParams};
 
 /// What `db calibrate` runs.
@@ -51,6 +53,17 @@ pub struct CalibrateReport {
     pub fit: ScorerSummary,
     /// The tuning, when asked for.
     pub tuning: Option<TuneOutcome>,
+    /// The first grasps of the calibration objects' plans the selection map was fitted on.
+    pub first_grasps: Vec<FirstGrasp>,
+}
+
+/// The first grasp of a plan of a calibration scene.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FirstGrasp {
+    /// Its probability by the screen the plan ranked by, in [0, 1].
+    pub score: f64,
+    /// Whether it held in half its physics trials or more.
+    pub held: bool,
 }
 
 /// `db calibrate`: fits the model and writes `req.out`, the database with the model (and an
@@ -116,6 +129,8 @@ pub fn calibrate(
     }
     let model = fit_calibration(&outcome)
         .map_err(|e| ExperimentError::Other(format!("{}: {e}", req.db.display())))?;
+    let (selected, first_grasps) = fit_selection(&db, &config, req, &model, progress)?;
+    let model = Calibration { selected, ..model };
     let calibrated = Outcome {
         trials: outcome
             .trials
@@ -136,6 +151,14 @@ pub fn calibrate(
         let mut json = to_json(&calibrated)?;
         json["model"] = to_json(&model)?;
         json["fit"] = to_json(&fit)?;
+        // What the selection map was fitted on: each plan's first grasp, its screen
+        // probability and whether it held in half its trials or more.
+        json["first_grasps"] = serde_json::Value::Array(
+            first_grasps
+                .iter()
+                .map(|g| serde_json::json!({ "score": g.score, "held": g.held }))
+                .collect(),
+        );
         write_json(&dir.join("calibration.json"), &json)?;
     }
     let mut build = db.metadata().build.clone();
@@ -156,13 +179,88 @@ pub fn calibrate(
         });
     }
     build["calibration_objects"] = serde_json::json!(req.objects.len());
+    // Whether the selection map was fitted (or tried: too few first grasps leave none), so
+    // that `db default` can tell a database calibrated before it was.
+    build["calibration_first_grasps"] = serde_json::json!(first_grasps.len());
     graspmatch_db::copy_with_build(&db, build, &req.out)?;
     Ok(CalibrateReport {
         model,
         scenes: calibrated.scenes,
         fit,
         tuning,
+        first_grasps,
     })
+}
+
+/// Candidates each calibration scene's plan scores (`plan`'s default).
+const SELECTION_CANDIDATES: usize = 500;
+
+/// The penalty that keeps a selection map fitted on a hundred first grasps near the
+/// identity (the model's own ridge).
+const SELECTION_RIDGE: f64 = 1.0;
+
+/// Plans each calibration object (new views of it, its own grasps left out of matching)
+/// ranked by `model`, tries each plan's first grasp in physics, and fits the map from its
+/// screen probability to whether it held in half its trials or more
+/// ([`graspmatch_core::SelectionMap`]): the best of hundreds of candidates is an optimistic
+/// estimate. `None` (with a warning) when the first grasps do not support a fit (too few,
+/// one outcome, not increasing); and the first grasps.
+fn fit_selection(
+    db: &Database,
+    config: &graspmatch_core::MatchConfig,
+    req: &CalibrateRequest,
+    model: &Calibration,
+    progress: &dyn Progress,
+) -> Result<(Option<SelectionMap>, Vec<FirstGrasp>), ExperimentError> {
+    let objects = test_objects(Some(db), &req.objects, Held::MustBeHeld, req.scenes.scale)?;
+    let plan_params = PlanParams {
+        top_k: 1,
+        candidates: SELECTION_CANDIDATES,
+        score: PlanScore::Probability,
+        calibration: Some(model.clone()),
+        // Every scene's best, however unlikely: the map must see the low scores too.
+        min_score: 0.0,
+        ..PlanParams::default()
+    };
+    let bench = PlanBenchParams {
+        views: req.scenes.params.views,
+        clutter_scenes: 0,
+        top: 1,
+        noise: req.scenes.params.noise,
+        seed: req.scenes.params.seed,
+        holdable_tries: 0,
+        ..PlanBenchParams::default()
+    };
+    progress.begin(Stage::Scenes, (objects.len() * bench.views.max(1)) as u64);
+    let planned = crate::planning::plan_benchmark(
+        db,
+        req.scenes.setting.labels,
+        config,
+        &objects,
+        &req.scenes.physics,
+        &plan_params,
+        &bench,
+        &|| progress.step(Stage::Scenes, None),
+    );
+    progress.end(Stage::Scenes);
+    let first: Vec<FirstGrasp> = planned?
+        .scenes
+        .iter()
+        .filter_map(|s| s.grasps.first())
+        .map(|g| FirstGrasp {
+            score: g.score,
+            held: g.held_share >= 0.5,
+        })
+        .collect();
+    let pairs: Vec<(f64, bool)> = first.iter().map(|g| (g.score, g.held)).collect();
+    let map = match SelectionMap::fit(&pairs, SELECTION_RIDGE) {
+        Ok(m) => Some(m),
+        Err(e) => {
+            tracing::warn!("no selection map for the planner's first grasps: {e}");
+            None
+        }
+    };
+    Ok((map, first))
 }
 
 fn to_json<T: serde::Serialize>(v: &T) -> Result<serde_json::Value, ExperimentError> {
