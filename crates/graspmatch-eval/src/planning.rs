@@ -631,11 +631,12 @@ pub fn summarise_plans(name: &str, scenes: &[&SceneResult]) -> PlanSummary {
         top1: share(&|s| s.success_within(1)),
         top1_interval: interval(first_held, scenes.len()),
         top5: share(&|s| s.success_within(5)),
+        // Folded from +0: the sum of no floats is −0, which the report would print.
         top1_trials: scenes
             .iter()
             .filter_map(|s| s.grasps.first())
             .map(|g| f64::from(g.held_share))
-            .sum::<f64>()
+            .fold(0.0, |a, b| a + b)
             / n,
         empty: share(&|s| s.grasps.is_empty()),
         empty_fitting: scenes
@@ -948,6 +949,11 @@ mod tests {
         assert!((s.top5 - 0.75).abs() < 1e-12);
         // Only the first grasps, and the empty scene counts as 0.
         assert!((s.top1_trials - (1.0 / 3.0 + 1.0) / 4.0).abs() < 1e-6);
+        // Scenes without a grasp only: a share of +0, not −0.
+        let empty = [scene(Vec::new())];
+        let refs: Vec<&SceneResult> = empty.iter().collect();
+        let s = summarise_plans("empty", &refs);
+        assert!(s.top1_trials == 0.0 && s.top1_trials.is_sign_positive());
     }
 
     #[test]
