@@ -253,16 +253,17 @@ pub fn calibrate(req: &CalibrateRequest) -> anyhow::Result<()> {
         r.fit.ece.map_or("n/a".into(), |x| format!("{x:.3}")),
     );
     let held = r.first_grasps.iter().filter(|g| g.held).count();
-    match r.model.selected {
-        Some(m) => println!(
+    match (r.model.selected, &r.no_selection) {
+        (Some(m), _) => println!(
             "the first grasps of {} plans of the calibration objects held in {held}: plan \
              reports its grasps' probability through {m}",
             r.first_grasps.len()
         ),
-        None => println!(
-            "the first grasps of {} plans of the calibration objects held in {held}: too few \
-             to fit what plan's probability is worth; it reports the screen's",
-            r.first_grasps.len()
+        (None, why) => println!(
+            "the first grasps of {} plans of the calibration objects held in {held}: no map of \
+             what plan's probability is worth ({}); it reports the screen's",
+            r.first_grasps.len(),
+            why.as_deref().unwrap_or("not fitted")
         ),
     }
     println!("wrote {}", req.out.display());

@@ -1003,7 +1003,8 @@ fn generalisation_experiment_runs_end_to_end_and_refuses_a_known_object() {
     let said = String::from_utf8_lossy(&o.stdout);
     assert!(
         said.contains("the first grasps of 4 plans of the calibration objects held in")
-            && said.contains("too few"),
+            && said.contains("no map")
+            && said.contains("at least 10"),
         "{said}"
     );
     let o = graspmatch(&["db", "verify", s(&cal)]);

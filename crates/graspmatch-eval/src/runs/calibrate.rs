@@ -55,6 +55,9 @@ pub struct CalibrateReport {
     pub tuning: Option<TuneOutcome>,
     /// The first grasps of the calibration objects' plans the selection map was fitted on.
     pub first_grasps: Vec<FirstGrasp>,
+    /// Why no selection map was fitted, when none was (too few first grasps, one outcome,
+    /// or no increasing map fits them).
+    pub no_selection: Option<String>,
 }
 
 /// The first grasp of a plan of a calibration scene.
@@ -130,6 +133,10 @@ pub fn calibrate(
     let model = fit_calibration(&outcome)
         .map_err(|e| ExperimentError::Other(format!("{}: {e}", req.db.display())))?;
     let (selected, first_grasps) = fit_selection(&db, &config, req, &model, progress)?;
+    let (selected, no_selection) = match selected {
+        Ok(m) => (Some(m), None),
+        Err(why) => (None, Some(why)),
+    };
     let model = Calibration { selected, ..model };
     let calibrated = Outcome {
         trials: outcome
@@ -189,6 +196,7 @@ pub fn calibrate(
         fit,
         tuning,
         first_grasps,
+        no_selection,
     })
 }
 
@@ -203,15 +211,15 @@ const SELECTION_RIDGE: f64 = 1.0;
 /// ranked by `model`, tries each plan's first grasp in physics, and fits the map from its
 /// screen probability to whether it held in half its trials or more
 /// ([`graspmatch_core::SelectionMap`]): the best of hundreds of candidates is an optimistic
-/// estimate. `None` (with a warning) when the first grasps do not support a fit (too few,
-/// one outcome, not increasing); and the first grasps.
+/// estimate. The map, or why the first grasps do not support one (too few, one outcome, not
+/// increasing); and the first grasps.
 fn fit_selection(
     db: &Database,
     config: &graspmatch_core::MatchConfig,
     req: &CalibrateRequest,
     model: &Calibration,
     progress: &dyn Progress,
-) -> Result<(Option<SelectionMap>, Vec<FirstGrasp>), ExperimentError> {
+) -> Result<(Result<SelectionMap, String>, Vec<FirstGrasp>), ExperimentError> {
     let objects = test_objects(Some(db), &req.objects, Held::MustBeHeld, req.scenes.scale)?;
     let plan_params = PlanParams {
         top_k: 1,
@@ -253,13 +261,10 @@ fn fit_selection(
         })
         .collect();
     let pairs: Vec<(f64, bool)> = first.iter().map(|g| (g.score, g.held)).collect();
-    let map = match SelectionMap::fit(&pairs, SELECTION_RIDGE) {
-        Ok(m) => Some(m),
-        Err(e) => {
-            tracing::warn!("no selection map for the planner's first grasps: {e}");
-            None
-        }
-    };
+    let map = SelectionMap::fit(&pairs, SELECTION_RIDGE).map_err(|e| {
+        tracing::warn!("no selection map for the planner's first grasps: {e}");
+        e.to_string()
+    });
     Ok((map, first))
 }
 
