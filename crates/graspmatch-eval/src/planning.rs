@@ -914,18 +914,22 @@ mod tests {
     use super::*;
     use graspmatch_geometry::generate::{Family, generate};
 
-    #[test]
-    fn a_summary_averages_the_first_grasps_trials_over_every_scene() {
-        let grasp = |rank, held, held_share| ExecutedGrasp {
+    /// An executed grasp of the scene's object, not touching it.
+    fn grasp(rank: usize, score: f64, held: bool, held_share: f32) -> ExecutedGrasp {
+        ExecutedGrasp {
             rank,
-            score: 0.5,
+            score,
             object: Some(0),
             collides: false,
             held,
             held_share,
             pose: ([0.0; 3], [0.0, 0.0, 0.0, 1.0]),
-        };
-        let scene = |grasps| SceneResult {
+        }
+    }
+
+    /// A single-object scene that fits and can be held, with `grasps`.
+    fn scene(grasps: Vec<ExecutedGrasp>) -> SceneResult {
+        SceneResult {
             objects: vec!["a.stl".into()],
             family: "box".into(),
             clutter: false,
@@ -935,7 +939,12 @@ mod tests {
             holdable: Some(true),
             grasps,
             seconds: 0.1,
-        };
+        }
+    }
+
+    #[test]
+    fn a_summary_averages_the_first_grasps_trials_over_every_scene() {
+        let grasp = |rank, held, held_share| grasp(rank, 0.5, held, held_share);
         let scenes = [
             // Held at the nominal pose, in one of three trials.
             scene(vec![grasp(0, true, 1.0 / 3.0), grasp(1, true, 1.0)]),
@@ -958,26 +967,6 @@ mod tests {
 
     #[test]
     fn first_grasps_fall_in_one_band_each_and_only_the_first_counts() {
-        let grasp = |rank, score, held, held_share| ExecutedGrasp {
-            rank,
-            score,
-            object: Some(0),
-            collides: false,
-            held,
-            held_share,
-            pose: ([0.0; 3], [0.0, 0.0, 0.0, 1.0]),
-        };
-        let scene = |grasps| SceneResult {
-            objects: vec!["a.stl".into()],
-            family: "box".into(),
-            clutter: false,
-            fits: true,
-            refusal: None,
-            scored: 1,
-            holdable: Some(true),
-            grasps,
-            seconds: 0.1,
-        };
         let scenes = [
             scene(vec![grasp(0, 0.95, true, 1.0), grasp(1, 0.3, false, 0.0)]),
             scene(vec![grasp(0, 1.0, false, 1.0 / 3.0)]),
