@@ -125,7 +125,8 @@ pub struct SceneResult {
     pub family: String,
     /// More than one object.
     pub clutter: bool,
-    /// Every object fits the gripper's opening across its narrowest side.
+    /// Every object fits the gripper's opening across its narrowest horizontal width (its
+    /// footprint's; closing across its height would put a finger under it, in the table).
     pub fits: bool,
     /// Why `plan` returned nothing, if it did not.
     pub refusal: Option<String>,
@@ -180,7 +181,7 @@ struct Placed {
     mesh: Mesh,
     physical: PlacedObject,
     samples: Vec<Vec3>,
-    /// Its narrowest extent (of width, depth and height), metres.
+    /// Its footprint's narrowest width (across the table, in any direction), metres.
     narrowest_m: f32,
 }
 
@@ -216,7 +217,8 @@ fn place(
         .mesh
         .transformed(|v| stable.table_from_object.transform_point(v));
     let (lo, hi) = rested.bounds();
-    let extent = hi - lo;
+    let footprint: Vec<glam::Vec2> = rested.vertices.iter().map(|v| v.truncate()).collect();
+    let narrowest_m = graspmatch_plan::hull::min_width(&footprint).unwrap_or(0.0);
     // Centred over `offset`, turned by `heading` about the vertical.
     let centre = Vec3::new(0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y), 0.0);
     let world_from_object = Pose::from_parts(offset, Quat::from_rotation_z(heading))
@@ -239,7 +241,7 @@ fn place(
         mesh,
         physical,
         samples,
-        narrowest_m: extent.x.min(extent.y).min(extent.z),
+        narrowest_m,
     }))
 }
 
@@ -1023,5 +1025,37 @@ mod tests {
         let drawn: Vec<f32> = (0..10).map(|s| up(Resting::Drawn, s)).collect();
         let same = drawn.iter().filter(|&&u| u == most[0]).count();
         assert!((3..10).contains(&same), "{drawn:?} against {most:?}");
+    }
+
+    #[test]
+    fn an_object_fits_by_its_footprint_not_its_height() {
+        let physics = PhysicsParams::default();
+        let placed = |half: Vec3, heading: f32| {
+            let object = TestObject {
+                name: "box.stl".into(),
+                family: "box".into(),
+                mesh: graspmatch_geometry::Mesh::cuboid(half),
+                held_out: None,
+                density_kg_m3: Some(500.0),
+            };
+            place(
+                &object,
+                &physics,
+                heading,
+                Vec3::ZERO,
+                Resting::MostProbable,
+                1,
+            )
+            .expect("placed")
+            .expect("a stable pose")
+            .narrowest_m
+        };
+        // A flat 16 × 14 × 5 cm box rests on its broad face: its 5 cm height is no width a
+        // gripper on the table can close across, so it is 14 cm at its narrowest.
+        let flat = placed(Vec3::new(0.08, 0.07, 0.025), 0.0);
+        assert!((flat - 0.14).abs() < 1e-3, "{flat}");
+        // A 16 × 4 × 3 cm bar lies on its broad face, 4 cm wide whichever way it is turned.
+        let thin = placed(Vec3::new(0.08, 0.02, 0.015), 0.7);
+        assert!((thin - 0.04).abs() < 1e-3, "{thin}");
     }
 }

@@ -60,6 +60,30 @@ pub fn hull_centroid(points: &[Vec2]) -> Option<Vec2> {
     }
 }
 
+/// The width of `points` at their narrowest (same units as them): the least distance
+/// between two parallel lines that hold every point, over all directions. It is attained
+/// across one of the convex hull's edges, so each edge's farthest vertex is measured
+/// (quadratic in the hull's size, a few hundred vertices for a mesh). `None` without a
+/// finite point; zero for points on one line.
+pub fn min_width(points: &[Vec2]) -> Option<f32> {
+    let hull = convex_hull(points);
+    match hull.len() {
+        0 => None,
+        1 | 2 => Some(0.0),
+        n => (0..n)
+            .filter_map(|i| {
+                let (a, b) = (hull[i], hull[(i + 1) % n]);
+                let along = (b - a).try_normalize()?;
+                Some(
+                    hull.iter()
+                        .map(|&q| along.perp_dot(q - a).abs())
+                        .fold(0.0f32, f32::max),
+                )
+            })
+            .reduce(f32::min),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -89,5 +113,46 @@ mod tests {
         assert_eq!(hull_centroid(&[one, one]), Some(one));
         let line = [Vec2::ZERO, Vec2::new(1.0, 1.0), Vec2::new(4.0, 4.0)];
         assert_eq!(hull_centroid(&line), Some(Vec2::new(2.0, 2.0)));
+    }
+
+    #[test]
+    fn a_rotated_rectangle_is_as_narrow_as_its_short_side() {
+        let turn = glam::Mat2::from_angle(0.4);
+        let pts: Vec<Vec2> = [(0.0, 0.0), (3.0, 0.0), (3.0, 1.0), (0.0, 1.0), (1.5, 0.5)]
+            .iter()
+            .map(|&(x, y)| turn * Vec2::new(x, y))
+            .collect();
+        let w = min_width(&pts).expect("points");
+        assert!((w - 1.0).abs() < 1e-5, "{w}");
+        assert_eq!(min_width(&[]), None);
+        assert_eq!(min_width(&[Vec2::ZERO, Vec2::X]), Some(0.0));
+    }
+
+    proptest::proptest! {
+        /// The edge-normal search against a sweep of 7,200 directions: never wider than
+        /// the sweep's least extent (a lower bound found at an edge), and within the
+        /// sweep's step of it.
+        #[test]
+        fn the_narrowest_width_matches_a_sweep_of_directions(
+            pts in proptest::collection::vec((-1.0f32..1.0, -1.0f32..1.0), 3..40)
+        ) {
+            let pts: Vec<Vec2> = pts.into_iter().map(|(x, y)| Vec2::new(x, y)).collect();
+            let w = min_width(&pts).expect("finite points");
+            let steps = 7200;
+            let swept = (0..steps)
+                .map(|k| {
+                    let d = Vec2::from_angle(std::f32::consts::PI * k as f32 / steps as f32);
+                    let (lo, hi) = pts.iter().fold((f32::MAX, f32::MIN), |(lo, hi), q| {
+                        (lo.min(d.dot(*q)), hi.max(d.dot(*q)))
+                    });
+                    hi - lo
+                })
+                .fold(f32::MAX, f32::min);
+            // The extent at an angle δ from the best direction is at most the best one
+            // plus δ times the diameter (under 3 here).
+            let slack = 3.0 * std::f32::consts::PI / steps as f32 + 1e-4;
+            proptest::prop_assert!(w <= swept + 1e-4, "{} > {}", w, swept);
+            proptest::prop_assert!(w >= swept - slack, "{} < {}", w, swept);
+        }
     }
 }
