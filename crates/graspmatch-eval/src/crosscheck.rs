@@ -124,7 +124,9 @@ pub fn crosscheck(
     let mut out_objects = Vec::new();
     let mut out_grasps = Vec::new();
     for (o, object) in objects.iter().enumerate() {
-        let Some(stable) = stable_poses(&object.mesh, 3, 0.05)?.first().copied() else {
+        let poses = stable_poses(&object.mesh, 3, 0.05)
+            .map_err(|e| ExperimentError::Other(format!("{}: {e}", object.name)))?;
+        let Some(stable) = poses.first().copied() else {
             continue;
         };
         let placed_mesh = object

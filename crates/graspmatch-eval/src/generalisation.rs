@@ -431,7 +431,9 @@ pub fn collect_scenes(
     let mut out = Scenes::default();
     let mut scene = 0u32;
     for (o, object) in objects.iter().enumerate() {
-        let table_from_object = match stable_poses(&object.mesh, 3, 0.05)?.first() {
+        let poses = stable_poses(&object.mesh, 3, 0.05)
+            .map_err(|e| ExperimentError::Other(format!("{}: {e}", object.name)))?;
+        let table_from_object = match poses.first() {
             Some(p) => p.table_from_object,
             None => continue,
         };

@@ -193,7 +193,8 @@ fn place(
     resting: Resting,
     seed: u64,
 ) -> Result<Option<Placed>, ExperimentError> {
-    let poses = stable_poses(&object.mesh, 3, 0.05)?;
+    let poses = stable_poses(&object.mesh, 3, 0.05)
+        .map_err(|e| ExperimentError::Other(format!("{}: {e}", object.name)))?;
     let stable = match resting {
         Resting::MostProbable => poses.first().copied(),
         Resting::Drawn => {

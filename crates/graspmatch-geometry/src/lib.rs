@@ -8,6 +8,7 @@ pub mod atomic;
 pub mod dataset;
 pub mod error;
 pub mod generate;
+pub mod hull;
 pub mod mesh;
 pub mod primitives;
 pub mod quality;

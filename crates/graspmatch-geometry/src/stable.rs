@@ -45,17 +45,22 @@ pub fn stable_poses(
     min_probability: f32,
 ) -> Result<Vec<StablePose>, GeometryError> {
     let com = mesh.mass_properties().centre_of_mass;
-    let (points, tris) = parry3d::transformation::try_convex_hull(&mesh.vertices)
-        .map_err(|e| GeometryError::InvalidMesh(format!("no convex hull: {e:?}")))?;
+    // The project's own hull: parry's is unsound on many meshes (`crate::hull`).
+    let hull = crate::hull::convex_hull(&mesh.vertices).ok_or_else(|| {
+        GeometryError::InvalidMesh("flat mesh: its vertices span no volume".into())
+    })?;
     let mut faces: Vec<Face> = Vec::new();
-    for t in &tris {
-        let [a, b, c] = t.map(|i| points[i as usize]);
-        let n = (b - a).cross(c - a);
-        if n.length_squared() == 0.0 {
+    for (n, d, corners) in hull.planes() {
+        if n == glam::DVec3::ZERO {
             continue;
         }
-        let n = n.normalize();
-        let d = n.dot(a);
+        // The offset from the centre of mass taken in f64: which faces hold it is decided
+        // on millimetres, and f32 offsets would blur the thin objects' ones.
+        let (n, d) = (
+            n.as_vec3(),
+            n.as_vec3().dot(com) + (d - n.dot(com.as_dvec3())) as f32,
+        );
+        let [a, b, c] = corners.map(|v| v.as_vec3());
         match faces.iter_mut().find(|f| {
             f.normal.angle_between(n) < NORMAL_MERGE_RAD && (f.offset - d).abs() < PLANE_MERGE_M
         }) {
