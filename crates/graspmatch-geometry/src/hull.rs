@@ -73,7 +73,7 @@ pub fn convex_hull(points: &[Vec3]) -> Option<ConvexHull> {
         |(lo, hi), &p| (lo.min(p), hi.max(p)),
     );
     let extent = (hi - lo).max_element();
-    if !(extent > 0.0) {
+    if extent.is_nan() || extent <= 0.0 {
         return None;
     }
     // Points in a plane stay there under no jitter: the flatness test reads the input.
