@@ -186,6 +186,30 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_thin_spoon_rests_flat_with_its_centre_of_mass_over_the_face() {
+        // The generator's 22nd object of seed 3, a spoon 20 cm long and 2.2 cm thick, on
+        // which parry's hull had faces with the centre of mass outside them and no
+        // resting face was found.
+        let g = crate::generate::generate(3, 21);
+        assert!(g.name.ends_with("cutlery"), "{}", g.name);
+        let poses = stable_poses(&g.mesh, 3, 0.05).expect("resting poses");
+        let first = poses[0];
+        assert!(first.probability > 0.2, "{poses:?}");
+        let total: f32 = poses.iter().map(|p| p.probability).sum();
+        assert!(total <= 1.0 + 1e-5, "{total}");
+        // It lies on a broad side: at most its thickness high, centre of mass over the origin.
+        let rested = g
+            .mesh
+            .transformed(|v| first.table_from_object.transform_point(v));
+        let (lo, hi) = rested.bounds();
+        assert!(lo.z.abs() < 1e-4 && hi.z < 0.025, "{lo} {hi}");
+        let com = first
+            .table_from_object
+            .transform_point(g.mesh.mass_properties().centre_of_mass);
+        assert!(com.truncate().length() < 1e-4, "{com}");
+    }
+
+    #[test]
     fn objects_placed_on_the_table_rest_on_it_side_by_side_with_the_gap() {
         let meshes = [
             Mesh::cuboid(Vec3::new(0.02, 0.03, 0.05)),
