@@ -21,7 +21,7 @@ for SEED in 2 3; do
     --out-dir "$W/res/plan-default-seed$SEED"
 done
 $BIN experiment generalisation --db "$DEFAULT" --objects "${TEST[@]}" --object-counts 0 \
-  --out-dir docs/results/generalisation/default-8
+  --out-dir docs/results/generalisation/default-9
 # The physics trial against MuJoCo.
 mkdir -p "$W/crosscheck" docs/results/physics-crosscheck
 $BIN experiment physics-export --objects "${TEST[@]}" --per-object 8 --out "$W/crosscheck/export.json"
@@ -30,6 +30,6 @@ python3 scripts/mujoco_crosscheck.py "$W/crosscheck/export.json" --out "$X/cross
 python3 scripts/mujoco_crosscheck.py "$W/crosscheck/export.json" --skip-between-pads --out "$X/skip-between-pads.json"
 python3 scripts/mujoco_crosscheck.py "$W/crosscheck/export.json" --solref "" --out "$X/mujoco-default-solref.json"
 python3 scripts/mujoco_crosscheck.py "$W/crosscheck/export.json" --impratio 1 --out "$X/impratio-1.json"
-find docs/results/plan docs/results/plan-default docs/results/generalisation/default-8 \
+find docs/results/plan docs/results/plan-default docs/results/generalisation/default-9 \
   \( -name '*.json' -o -name '*.svg' \) -delete
 rm -f "$X"/*.json
