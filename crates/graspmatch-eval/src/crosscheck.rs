@@ -8,7 +8,6 @@
 use glam::Vec3;
 use graspmatch_core::Gripper;
 use graspmatch_geometry::Pose;
-use graspmatch_geometry::stable::stable_poses;
 use graspmatch_physics::{PhysicsObject, PhysicsParams, TrialParams, run_trial};
 use graspmatch_plan::{PlanParams, candidates};
 use graspmatch_sensor::simulate::{NoiseModel, SimScene};
@@ -124,9 +123,7 @@ pub fn crosscheck(
     let mut out_objects = Vec::new();
     let mut out_grasps = Vec::new();
     for (o, object) in objects.iter().enumerate() {
-        let poses = stable_poses(&object.mesh, 3, 0.05)
-            .map_err(|e| ExperimentError::Other(format!("{}: {e}", object.name)))?;
-        let Some(stable) = poses.first().copied() else {
+        let Some(stable) = object.resting_poses()?.first().copied() else {
             continue;
         };
         let placed_mesh = object

@@ -82,6 +82,15 @@ pub struct TestObject {
 }
 
 impl TestObject {
+    /// Its three most probable resting poses (each at least 5 % likely, the first always),
+    /// most probable first; an error names the object.
+    pub fn resting_poses(
+        &self,
+    ) -> Result<Vec<graspmatch_geometry::stable::StablePose>, ExperimentError> {
+        stable_poses(&self.mesh, 3, 0.05)
+            .map_err(|e| ExperimentError::Other(format!("{}: {e}", self.name)))
+    }
+
     /// `base` with this object's density where it is known (and positive).
     pub fn body_params(
         &self,
@@ -431,9 +440,7 @@ pub fn collect_scenes(
     let mut out = Scenes::default();
     let mut scene = 0u32;
     for (o, object) in objects.iter().enumerate() {
-        let poses = stable_poses(&object.mesh, 3, 0.05)
-            .map_err(|e| ExperimentError::Other(format!("{}: {e}", object.name)))?;
-        let table_from_object = match poses.first() {
+        let table_from_object = match object.resting_poses()?.first() {
             Some(p) => p.table_from_object,
             None => continue,
         };

@@ -18,7 +18,6 @@ use std::time::Instant;
 use glam::{Quat, Vec3};
 use graspmatch_core::{Gripper, MatchConfig, Matcher};
 use graspmatch_db::Database;
-use graspmatch_geometry::stable::stable_poses;
 use graspmatch_geometry::{Mesh, Pose};
 use graspmatch_physics::{PhysicsObject, PhysicsParams, PlacedObject, label_grasp};
 use graspmatch_plan::{PlanError, PlanParams, plan};
@@ -63,7 +62,7 @@ pub struct PlanBenchParams {
     pub resting: Resting,
 }
 
-/// Which of an object's stable poses ([`stable_poses`]: the three most probable of at
+/// Which of an object's stable poses ([`TestObject::resting_poses`]: the three most probable of at
 /// least 5 % each) a scene puts it in.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -193,8 +192,7 @@ fn place(
     resting: Resting,
     seed: u64,
 ) -> Result<Option<Placed>, ExperimentError> {
-    let poses = stable_poses(&object.mesh, 3, 0.05)
-        .map_err(|e| ExperimentError::Other(format!("{}: {e}", object.name)))?;
+    let poses = object.resting_poses()?;
     let stable = match resting {
         Resting::MostProbable => poses.first().copied(),
         Resting::Drawn => {
