@@ -55,13 +55,13 @@ impl PhysicsObject {
                 decomposition
                     .compute_exact_convex_hulls(&piece.vertices, &piece.triangles)
                     .into_iter()
-                    .filter_map(|(points, _)| SharedShape::convex_hull(&support_points(&points)))
+                    .filter_map(|(points, _)| convex_part(&support_points(&points)))
                     .map(|s| (Pose::IDENTITY, s)),
             );
         }
         if parts.is_empty() {
             // A mesh too thin for the voxels still has a hull.
-            let hull = SharedShape::convex_hull(&mesh.vertices).ok_or_else(|| {
+            let hull = convex_part(&mesh.vertices).ok_or_else(|| {
                 PhysicsError::BadObject("neither V-HACD nor a convex hull found a volume".into())
             })?;
             parts.push((Pose::IDENTITY, hull));
@@ -92,6 +92,11 @@ impl PhysicsObject {
     /// Number of convex parts.
     pub fn parts(&self) -> usize {
         self.parts
+    }
+
+    /// The convex parts rapier collides with, object frame, metres.
+    pub fn convex_parts(&self) -> &[SharedShape] {
+        &self.hulls
     }
 
     /// The vertices of each convex part, object frame, metres (to rebuild the same body in
@@ -265,7 +270,7 @@ impl PlacedObject {
             }
         }
         let between_pads = if points.len() >= 4 {
-            SharedShape::convex_hull(&support_points(&points))
+            convex_part(&support_points(&points))
         } else {
             None
         };
@@ -372,6 +377,58 @@ pub fn clip_to_box(tri: &[Vec3; 3], lo: Vec3, hi: Vec3) -> Vec<Vec3> {
 
 /// Directions whose extreme points stand in for a convex part's hull.
 const SUPPORT_DIRECTIONS: usize = 64;
+
+/// The convex polyhedron around `points` (metres) as rapier collides with it; `None` when
+/// they span no volume.
+///
+/// Built on [`graspmatch_geometry::hull`], not on parry's own quickhull: that one (f32) left
+/// vertices outside faces of its own polyhedron on 148 of 165 objects' parts, by up to
+/// 5 cm, and rapier clips contact manifolds against those faces.
+///
+/// Slivers are removed first: parry recomputes each triangle's normal in f32, and for a
+/// triangle a few nanometres wide (three nearly collinear points on a rim) that normal is
+/// off by degrees, which put a mug's vertex 0.4 mm outside the sliver's face. The middle
+/// point of each triangle narrower than [`SLIVER_M`] is dropped and the hull retaken; the
+/// part shrinks by less than that width.
+pub fn convex_part(points: &[Vec3]) -> Option<SharedShape> {
+    let mut points = points.to_vec();
+    loop {
+        let hull = graspmatch_geometry::hull::convex_hull(&points)?;
+        let mut middles: Vec<u32> = hull
+            .triangles
+            .iter()
+            .filter_map(|&t| {
+                let [a, b, c] = t.map(|i| hull.vertices[i as usize]);
+                let twice_area = (b - a).cross(c - a).length();
+                // The corner facing the longest side is the one near the others' line.
+                let (side, opposite) = [((c - b).length(), t[0]), ((a - c).length(), t[1])]
+                    .into_iter()
+                    .fold(
+                        ((b - a).length(), t[2]),
+                        |m, x| if x.0 > m.0 { x } else { m },
+                    );
+                (twice_area < f64::from(SLIVER_M) * side).then_some(opposite)
+            })
+            .collect();
+        if middles.is_empty() {
+            let vertices = hull.vertices.iter().map(|v| v.as_vec3()).collect();
+            return SharedShape::convex_mesh(vertices, &hull.triangles);
+        }
+        middles.sort_unstable();
+        middles.dedup();
+        // The hull's vertices stand for input points to within the joggle: keep the rest.
+        points = hull
+            .vertices
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| middles.binary_search(&(*i as u32)).is_err())
+            .map(|(_, v)| v.as_vec3())
+            .collect();
+    }
+}
+
+/// The least width of a convex part's triangle, metres (see [`convex_part`]).
+pub const SLIVER_M: f32 = 1e-6;
 
 /// The extreme points of `points` along 64 directions spread evenly
 /// over the sphere (a Fibonacci lattice), without repeats. Their hull lies inside the hull

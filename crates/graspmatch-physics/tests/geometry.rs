@@ -138,3 +138,40 @@ fn degenerate_meshes_decompose_or_fail_cleanly() {
     let o = PhysicsObject::new(&with_sliver, &ObjectParams::default()).expect("box and sliver");
     assert!((o.volume_m3() - 6.4e-5).abs() < 1e-6, "{o:?}");
 }
+
+/// How far the farthest vertex of `shape`'s polyhedron stands outside the plane of one of
+/// its own faces, metres: zero for a sound convex polyhedron.
+fn worst_vertex_outside(shape: &SharedShape) -> f32 {
+    let poly = shape.as_convex_polyhedron().expect("a convex part");
+    let points = poly.points();
+    let adjacent = poly.vertices_adj_to_face();
+    poly.faces()
+        .iter()
+        .map(|face| {
+            let on = points[adjacent[face.first_vertex_or_edge as usize] as usize];
+            points
+                .iter()
+                .map(|&p| (p - on).dot(face.normal))
+                .fold(0.0f32, f32::max)
+        })
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn every_convex_part_holds_all_its_vertices_behind_its_faces() {
+    // parry's f32 quickhull left vertices centimetres outside faces of a bottle, a bracket
+    // and a superquadric (stop 39); rapier clips contacts against those faces.
+    let params = graspmatch_physics::params::ObjectParams::default();
+    for index in 0..26 {
+        let g = graspmatch_geometry::generate::generate(3, index);
+        let object = graspmatch_physics::PhysicsObject::new(&g.mesh, &params).expect(&g.name);
+        for (k, part) in object.convex_parts().iter().enumerate() {
+            let worst = worst_vertex_outside(part);
+            assert!(
+                worst < 1e-5,
+                "{} part {k}: a vertex {worst} m outside",
+                g.name
+            );
+        }
+    }
+}
