@@ -733,15 +733,23 @@ pub fn first_grasp_table(bands: &[FirstGraspBand]) -> String {
     md
 }
 
-/// Summaries: single objects, clutter, all, then each family of single objects.
+/// Summaries: single objects, clutter, all, the single objects that fit the opening and
+/// those that do not ([`SceneResult::fits`]), then each family of single objects.
 pub fn plan_summaries(outcome: &PlanOutcome) -> Vec<PlanSummary> {
     let all: Vec<&SceneResult> = outcome.scenes.iter().collect();
     let single: Vec<&SceneResult> = all.iter().copied().filter(|s| !s.clutter).collect();
     let clutter: Vec<&SceneResult> = all.iter().copied().filter(|s| s.clutter).collect();
+    // The planner's misses are of two kinds: an object it can close around, and one of
+    // which only a part (a rim, a cap, an edge) fits between the fingers; the split tells
+    // them apart.
+    let (fits, wide): (Vec<&SceneResult>, Vec<&SceneResult>) =
+        single.iter().copied().partition(|s| s.fits);
     let mut out = vec![
         summarise_plans("single objects", &single),
         summarise_plans("clutter", &clutter),
         summarise_plans("all", &all),
+        summarise_plans("single, fitting the opening", &fits),
+        summarise_plans("single, wider than the opening", &wide),
     ];
     let mut families: Vec<&str> = single.iter().map(|s| s.family.as_str()).collect();
     families.sort_unstable();
@@ -805,7 +813,7 @@ pub fn plan_markdown(outcome: &PlanOutcome) -> String {
     // two scenes cannot be told apart.
     let intervals: Vec<String> = plan_summaries(outcome)
         .iter()
-        .take(3)
+        .take(5)
         .filter(|s| s.scenes > 0)
         .map(|s| {
             let [lo, hi] = s.top1_interval;
@@ -964,6 +972,52 @@ mod tests {
         let refs: Vec<&SceneResult> = empty.iter().collect();
         let s = summarise_plans("empty", &refs);
         assert!(s.top1_trials == 0.0 && s.top1_trials.is_sign_positive());
+    }
+
+    #[test]
+    fn the_summaries_split_single_objects_by_whether_they_fit() {
+        let wide = |grasps| SceneResult {
+            fits: false,
+            ..scene(grasps)
+        };
+        let clutter = SceneResult {
+            clutter: true,
+            fits: false,
+            ..scene(vec![grasp(0, 0.9, true, 1.0)])
+        };
+        let outcome = PlanOutcome {
+            scenes: vec![
+                scene(vec![grasp(0, 0.9, true, 1.0)]),
+                scene(vec![grasp(0, 0.9, false, 0.0)]),
+                wide(vec![grasp(0, 0.4, false, 0.0)]),
+                wide(Vec::new()),
+                wide(vec![grasp(0, 0.6, true, 1.0)]),
+                clutter,
+            ],
+            config: MatchConfig::default(),
+            plan: PlanParams::default(),
+            params: PlanBenchParams::default(),
+        };
+        let s = plan_summaries(&outcome);
+        let by = |name: &str| {
+            s.iter()
+                .find(|x| x.name == name)
+                .unwrap_or_else(|| panic!("no row {name}"))
+        };
+        let (fit, wider) = (
+            by("single, fitting the opening"),
+            by("single, wider than the opening"),
+        );
+        // Clutter counts in neither.
+        assert_eq!((fit.scenes, wider.scenes), (2, 3));
+        assert!((fit.top1 - 0.5).abs() < 1e-12);
+        assert!((wider.top1 - 1.0 / 3.0).abs() < 1e-12);
+        assert_eq!(by("single objects").scenes, 5);
+        let md = plan_markdown(&outcome);
+        assert!(
+            md.contains("| single, wider than the opening | 3 | 0.333 |"),
+            "{md}"
+        );
     }
 
     #[test]
