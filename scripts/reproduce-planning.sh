@@ -22,6 +22,10 @@ for SEED in 2 3; do
 done
 $BIN experiment generalisation --db "$DEFAULT" --objects "${TEST[@]}" --object-counts 0 \
   --out-dir docs/results/generalisation/default-9
+# The untouched set: 130 objects of another seed, planned once (README "On objects no round
+# of tuning has seen").
+$BIN objects generate --count 130 --seed 3 --out "$W/gen-fresh"
+$BIN experiment plan --db "$DEFAULT" --objects "$W/gen-fresh" --clutter 0 --out-dir docs/results/plan-fresh
 # The physics trial against MuJoCo.
 mkdir -p "$W/crosscheck" docs/results/physics-crosscheck
 $BIN experiment physics-export --objects "${TEST[@]}" --per-object 8 --out "$W/crosscheck/export.json"
@@ -30,6 +34,6 @@ python3 scripts/mujoco_crosscheck.py "$W/crosscheck/export.json" --out "$X/cross
 python3 scripts/mujoco_crosscheck.py "$W/crosscheck/export.json" --skip-between-pads --out "$X/skip-between-pads.json"
 python3 scripts/mujoco_crosscheck.py "$W/crosscheck/export.json" --solref "" --out "$X/mujoco-default-solref.json"
 python3 scripts/mujoco_crosscheck.py "$W/crosscheck/export.json" --impratio 1 --out "$X/impratio-1.json"
-find docs/results/plan docs/results/plan-default docs/results/generalisation/default-9 \
+find docs/results/plan docs/results/plan-default docs/results/plan-fresh docs/results/generalisation/default-9 \
   \( -name '*.json' -o -name '*.svg' \) -delete
 rm -f "$X"/*.json
